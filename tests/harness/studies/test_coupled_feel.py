@@ -21,7 +21,10 @@ What is claimed, with the measured figures (models/README.md §4.5):
   on paper_cycle);
 - on fine_grading on the 6 t machine the shortfall is the force sensor, not the model: with
   the scenario's 250 N force noise the coupled path keeps r = 0.59, with a noise-free force
-  estimate 0.994.
+  estimate 0.994;
+- what fine grading asks of the force estimate, on every machine: with its noise at 8 % of the
+  grading force (r.m.s. over the contact) the soft design keeps r >= 0.9 (measured 0.924–0.952
+  over three machines and three noise seeds), at 20 % it does not (0.74–0.81).
 """
 
 from __future__ import annotations
@@ -34,7 +37,8 @@ import pytest
 from harness.designs import DEFAULT_DESIGNS
 from harness.scenario import scenario_path
 from harness.scores.iso2631 import rms, weighted
-from harness.studies.bench import TRACES, Case, safe_case_row
+from harness.simulation.direct import run_plant
+from harness.studies.bench import TRACES, Case, safe_case_row, varied_scenario
 from tests.helpers.feel_reference import band_amplitude_sum, brute_feel
 from tests.helpers.machines import scaled_machine_text
 
@@ -107,3 +111,25 @@ def test_scaled_coupled_design_keeps_more_feel_than_the_studys_with_less_load():
                   / band_amplitude_sum(study["seat_alpha"], fs))
     assert weighted_ratio < 1.0
     assert band_ratio < 0.8
+
+
+@pytest.mark.parametrize("machine", ["sk135sr5", *sorted(MACHINES)])
+def test_fine_grading_keeps_the_feel_while_the_force_noise_is_small_against_the_grade(
+        folder, machine):
+    """The soft design's feel in fine grading is set by the force estimate's noise against the
+    grading force, whatever the machine's size: r >= 0.9 with the noise (per axis) at 8 % of
+    the soil force's r.m.s. over the contact, not at 20 %."""
+    scenario = (str(scenario_path("fine_grading")) if machine == "sk135sr5"
+                else _scenario(folder, "fine_grading", machine))
+    plant = run_plant(varied_scenario(scenario, ())).signals
+    soil = np.hypot(plant["true_F_soil_x"], plant["true_F_soil_y"]).to_numpy()
+    grade = np.sqrt(np.mean(soil[soil > 0] ** 2))
+
+    def correlation(noise_share: float) -> float:
+        traces = _traces(scenario, "selective_coupled_soft",
+                         (("noise.force", noise_share * grade),))
+        return brute_feel(traces["seat_alpha"], traces["true_ddq1_soil"],
+                          traces["t"]).correlation
+
+    assert correlation(0.08) >= 0.9
+    assert correlation(0.2) <= 0.85
