@@ -41,8 +41,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import fft as sp_fft
 from scipy import signal
+
+from harness.scores.spectra import filtered_per_bin
 
 #: Pitch (r_y) comfort multiplying factor, seated, ISO 2631-1:1997 8.2.2 (m/rad).
 PITCH_COMFORT_FACTOR = 0.40
@@ -116,13 +117,7 @@ def weighted(x: np.ndarray, fs: float, name: str = "We", pad_s: float = 20.0) ->
     x = np.asarray(x, dtype=float)
     if x.ndim != 1 or x.size < 2 or not np.all(np.isfinite(x)):
         raise ValueError(f"weighted: expected a finite 1-D record, got shape {x.shape}")
-    length = sp_fft.next_fast_len(x.size + int(np.ceil(pad_s * fs)), real=True)
-    X = sp_fft.rfft(x, length)
-    f = sp_fft.rfftfreq(length, 1.0 / fs)
-    H = weighting_response(name, f)
-    if length % 2 == 0:
-        H[-1] = H[-1].real
-    return sp_fft.irfft(X * H, length)[: x.size]
+    return filtered_per_bin(x, fs, lambda f: weighting_response(name, f), pad_s)
 
 
 def _bilinear_prewarped(

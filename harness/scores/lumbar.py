@@ -63,7 +63,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import fft as sp_fft
+
+from harness.scores.spectra import filtered_per_bin
 
 #: NIOSH (1981) action limit for L5/S1 compression (N).
 NIOSH_ACTION_LIMIT = 3400.0
@@ -200,14 +201,8 @@ def transmitted(x: np.ndarray, fs: float, params: LumbarParameters = LumbarParam
     record minus its first value, zero-padded by ``pad_s``."""
     x = np.asarray(x, dtype=float)
     first = x[:1]
-    n = x.shape[0]
-    length = sp_fft.next_fast_len(n + int(np.ceil(pad_s * fs)), real=True)
-    H = trunk_transmissibility(sp_fft.rfftfreq(length, 1.0 / fs), params)
-    if length % 2 == 0:
-        H[-1] = H[-1].real
-    shape = (-1,) + (1,) * (x.ndim - 1)
-    X = sp_fft.rfft(x - first, length, axis=0)
-    return sp_fft.irfft(X * H.reshape(shape), length, axis=0)[:n] + first
+    return filtered_per_bin(x - first, fs, lambda f: trunk_transmissibility(f, params),
+                            pad_s) + first
 
 
 def biodynamic_compression(

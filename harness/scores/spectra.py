@@ -17,10 +17,12 @@ Hann-windowed signals.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from scipy import fft as sp_fft
 from scipy import signal
 
 #: The paper's bands (Hz): the ratio band, the "high" band of Fig. 5 and the human resonance.
@@ -30,6 +32,22 @@ RESONANCE_BAND = (4.0, 5.0)
 
 Band = tuple[float, float]
 Scaling = Literal["amplitude", "fft"]
+
+
+def filtered_per_bin(x: np.ndarray, fs: float, response: Callable[[np.ndarray], np.ndarray],
+                     pad_s: float) -> np.ndarray:
+    """``x`` (a record, or records as columns) through the frequency response ``response(f)``
+    applied exactly at each bin of the record's FFT, zero-padded by ``pad_s`` seconds so that
+    the response's tail does not wrap onto the record's start; at an even length the Nyquist
+    bin keeps the response's real part (the output stays real)."""
+    n = x.shape[0]
+    length = sp_fft.next_fast_len(n + int(np.ceil(pad_s * fs)), real=True)
+    H = response(sp_fft.rfftfreq(length, 1.0 / fs))
+    if length % 2 == 0:
+        H[-1] = H[-1].real
+    shape = (-1,) + (1,) * (x.ndim - 1)
+    X = sp_fft.rfft(x, length, axis=0)
+    return sp_fft.irfft(X * H.reshape(shape), length, axis=0)[:n]
 
 
 @dataclass(frozen=True)
