@@ -30,6 +30,7 @@ from models.seat_filter import (
     state_layout,
 )
 from tests.helpers.compliant_base import compliant_base_record
+from tests.helpers.conditioning_reference import causal_conditioned, online_design
 from tests.helpers.fmu_support import build, open_slave, run_slave, start, vrs
 
 FS = 200.0
@@ -65,18 +66,6 @@ def out(unit: StepModel, y: np.ndarray, name: str) -> np.ndarray:
     return y[:, [v.name for v in unit.outputs].index(name)]
 
 
-def online_design(pass_hz: float, stop_hz: float) -> np.ndarray:
-    order, corner = signal.buttord(pass_hz, stop_hz, 3.0, 25.0, fs=FS)
-    return signal.butter(order, corner, output="sos", fs=FS)
-
-
-def conditioned_truth(x: np.ndarray, pass_hz: float, stop_hz: float) -> np.ndarray:
-    """The same causal conditioning on a true signal: forward low-pass, 8-sample delay."""
-    sos = online_design(pass_hz, stop_hz)
-    y, _ = signal.sosfilt(sos, x, zi=signal.sosfilt_zi(sos) * x[0])
-    return np.concatenate([np.full(8, y[0]), y[:-8]])
-
-
 # ---------------------------------------------------------------- the estimator's physics
 
 
@@ -86,7 +75,7 @@ def test_alpha_total_tracks_the_true_seat_acceleration(pass_hz, stop_hz, minimum
     rec = record()
     p = unit.parameter_vector({"cond_pass_hz": pass_hz, "cond_stop_hz": stop_hz})
     y = simulate(unit, inputs(rec), p)
-    truth = conditioned_truth(rec.ddq[:, 0], pass_hz, stop_hz)
+    truth = causal_conditioned(rec.ddq[:, 0], pass_hz, stop_hz)
     settled = slice(400, None)
     corr = np.corrcoef(out(unit, y, "alpha_total")[settled], truth[settled])[0, 1]
     assert corr >= minimum
@@ -319,7 +308,7 @@ def lagged_truth(x: np.ndarray, lag: float) -> np.ndarray:
     if lag > 0:
         b, a = signal.bilinear([1.0], [lag, 1.0], fs=FS)
         x = signal.lfilter(b, a, x, zi=signal.lfilter_zi(b, a) * x[0])[0]
-    return conditioned_truth(x, 10.0, 20.0)
+    return causal_conditioned(x, 10.0, 20.0)
 
 
 #: The unmatched estimate's least overestimate per force lag (measured +3.4 %, +13 %, +20 %).

@@ -6,7 +6,6 @@ import dataclasses
 from functools import cache
 
 import numpy as np
-from scipy import signal
 
 from harness.scenario import load_scenario
 from harness.simulation.direct import closed_loop, run_plant
@@ -14,6 +13,7 @@ from models.mechanics.decomposition import decompose
 from models.plant.hydraulics import actuators
 from models.plant.model import plant_model, plant_state_layout
 from models.seat_filter import seat_filter_model
+from tests.helpers.conditioning_reference import causal_conditioned
 from tests.helpers.kinematics import bucket_point_motion
 
 #: The paper's Table II (s): every event of the plant must match one of these to ±1 s.
@@ -116,15 +116,6 @@ def test_compiled_closed_loop_equals_casadi_evaluation():
     np.testing.assert_allclose(x_end, np.asarray(x).ravel(), rtol=1e-12, atol=1e-12)
 
 
-def _causal_conditioning(x: np.ndarray, pass_hz: float, stop_hz: float) -> np.ndarray:
-    """SalientSeat's online conditioning on a true signal: forward low-pass (buttord-sized),
-    then its two 4-sample stencil delays (models/README.md §4)."""
-    order, corner = signal.buttord(pass_hz, stop_hz, 3.0, 25.0, fs=200.0)
-    sos = signal.butter(order, corner, output="sos", fs=200.0)
-    y, _ = signal.sosfilt(sos, x, zi=signal.sosfilt_zi(sos) * x[0])
-    return np.concatenate([np.full(8, y[0]), y[:-8]])
-
-
 def test_seat_estimate_on_paper_cycle_tracks_the_plant_s_true_seat_acceleration():
     """SalientSeat's w = 1 estimate (10 Hz conditioning) against the plant's own true_ddq1 where
     the tracks have pressed on the ground over their whole length for the last second (74 % of
@@ -138,7 +129,7 @@ def test_seat_estimate_on_paper_cycle_tracks_the_plant_s_true_seat_acceleration(
     s = _run("paper_cycle").signals
     unit = seat_filter_model(scenario.machine)
     p = unit.parameter_vector({"cond_pass_hz": 10.0, "cond_stop_hz": 20.0})
-    truth = _causal_conditioning(s["true_ddq1"].to_numpy(), 10.0, 20.0)
+    truth = causal_conditioned(s["true_ddq1"].to_numpy(), 10.0, 20.0)
     settled = np.ones(len(s), dtype=bool)
     settled[:400] = False
     for k in np.flatnonzero(s["true_track_contact"].to_numpy() < 1.0):

@@ -21,6 +21,7 @@ from models.machine import Machine, load_machine
 from models.plant.hydraulics import actuators
 from models.plant.tracks import track_moment, tracks
 from models.seat_filter import STATUS_BEYOND_RANGE
+from tests.helpers.conditioning_reference import causal_conditioned
 
 FS = 200.0
 PASS_HZ, STOP_HZ = 10.0, 20.0
@@ -63,12 +64,8 @@ def geometric_model(machine: Machine, q: np.ndarray) -> tuple[np.ndarray, np.nda
 
 
 def conditioned(x: np.ndarray) -> np.ndarray:
-    """The unit's causal conditioning of a signal: scipy's buttord/butter design run forward
-    from rest at the first sample, then 8 samples onto the common time base."""
-    order, corner = signal.buttord(PASS_HZ, STOP_HZ, 3.0, 25.0, fs=FS)
-    sos = signal.butter(order, corner, output="sos", fs=FS)
-    y, _ = signal.sosfilt(sos, x, axis=0, zi=signal.sosfilt_zi(sos)[:, :, None] * x[0])
-    return np.concatenate([np.repeat(y[:1], 8, axis=0), y[:-8]])
+    """The unit's causal conditioning of a signal (or columns) at the module's corners."""
+    return causal_conditioned(x, PASS_HZ, STOP_HZ, FS)
 
 
 def force_record(seconds: float = 12.0) -> tuple[np.ndarray, np.ndarray]:
