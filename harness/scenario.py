@@ -3,7 +3,9 @@
 A scenario is TOML. Top level: ``machine`` (a name in ``models/machines`` without ``.toml``, or
 a path relative to the scenario file), ``duration`` (s), ``seed`` (integer), optional
 ``description``; tables ``[soil]`` and ``[noise]`` (every field optional, defaults in
-:class:`models.plant.soil.Soil` and :class:`models.plant.sensors.SensorNoise`), ``[driver]``
+:class:`models.plant.soil.Soil` and :class:`models.plant.sensors.SensorNoise`), ``[base]``
+(``k_b`` N·m/rad, ``c_b`` N·m·s/rad: the ground under the tracks at this site, for the plant
+only; default the machine file's, which is what the seat unit is told), ``[driver]``
 (``gain`` 1/s, ``max_accel`` rad/s²), ``[start]`` (``q`` or ``q_deg``: joints 2..n, default the
 machine's ``q_nominal``; and ``payload`` kg),
 an optional ``[repeat]`` (``period`` s, ``count``: the timeline is one cycle, run ``count``
@@ -45,8 +47,10 @@ WHY_MAX_DURATION = ("a run keeps every 5 ms sample of its signals in memory (abo
                     " hour); split longer operation into several scenarios, or use"
                     " 'salient-seat soak' for hours of operation without a record")
 
-_TOP_KEYS = {"description", "machine", "duration", "seed", "soil", "noise", "driver", "start",
-             "repeat", "timeline", "acceptance"}
+_TOP_KEYS = {"description", "machine", "duration", "seed", "soil", "noise", "base", "driver",
+             "start", "repeat", "timeline", "acceptance"}
+#: The site's ground under the tracks (plant parameters of the machine file's ``[base]``).
+BASE_FIELDS = ("k_b", "c_b")
 _DRIVER_KEYS = {"gain", "max_accel", "deadband"}
 _START_KEYS = {"q", "q_deg", "payload"}
 _REPEAT_KEYS = {"period", "count"}
@@ -56,6 +60,14 @@ _POSITIVE_SOIL = {"density", "cut_speed", "bearing"}
 _SIGNED_NOISE = {"imu_bias", "force_bias_x", "force_bias_y"}
 
 
+
+
+@dataclass(frozen=True)
+class SiteGround:
+    """The ground under the tracks where the scenario plays (the plant's ``k_b``, ``c_b``)."""
+
+    k_b: float
+    c_b: float
 
 
 @dataclass(frozen=True)
@@ -96,6 +108,7 @@ class Scenario:
     seed: int
     soil: Soil
     noise: SensorNoise
+    ground: SiteGround
     driver: DriverSettings
     start_q: tuple[float, ...]
     start_payload: float
@@ -115,8 +128,10 @@ class Scenario:
         return tuple(m for m in out if m.t_start < self.duration)
 
     def plant_overrides(self) -> dict[str, float]:
-        """The plant's parameters (FMU names) this scenario sets: soil, noise, seed, start."""
+        """The plant's parameters (FMU names) this scenario sets: soil, noise, the ground under
+        the tracks, seed, start."""
         out = {f"soil_{f.name}": getattr(self.soil, f.name) for f in fields(Soil)}
+        out |= {"k_b": self.ground.k_b, "c_b": self.ground.c_b}
         out |= {NOISE_FIELDS[key][0]: getattr(self.noise, key) for key in NOISE_FIELDS}
         out["seed"] = float(self.seed)
         for j, value in enumerate(self.start_q, start=2):
@@ -231,6 +246,11 @@ def scenario_from_dict(data: dict[str, Any], source: str, folder: Path,
                           non_negative=key not in _SIGNED_NOISE)
         for key in sorted(_NOISE_KEYS)
     })
+    base_table = check.table(data, "base", set(BASE_FIELDS), "base")
+    ground = SiteGround(
+        k_b=check.number(base_table, "k_b", "base", machine.base.k_b, positive=True),
+        c_b=check.number(base_table, "c_b", "base", machine.base.c_b, non_negative=True),
+    )
     driver_table = check.table(data, "driver", _DRIVER_KEYS, "driver")
     driver = DriverSettings(
         gain=check.number(driver_table, "gain", "driver", DriverSettings.gain,
@@ -259,7 +279,7 @@ def scenario_from_dict(data: dict[str, Any], source: str, folder: Path,
         cycle = _timeline(check, data, machine, duration, "scenario duration")
     return Scenario(
         name=Path(source).stem, source=source, description=description, machine=machine,
-        duration=duration, seed=seed, soil=soil, noise=noise, driver=driver,
+        duration=duration, seed=seed, soil=soil, noise=noise, ground=ground, driver=driver,
         start_q=start_q, start_payload=start_payload, cycle=cycle, repeat=repeat,
     )
 

@@ -42,7 +42,7 @@ from harness.designs import DEFAULT_DESIGNS, Design, check_parameters, load_desi
 from harness.errors import ScenarioError, SweepError, UserError
 from harness.publish import write_atomic
 from harness.runs import Run
-from harness.scenario import Scenario, scenario_from_dict, scenario_path
+from harness.scenario import BASE_FIELDS, Scenario, scenario_from_dict, scenario_path
 from harness.scores.metrics import SOIL_TRUTH, score_run
 from harness.signals import write_table
 from harness.simulation.runner import run_scenario
@@ -124,7 +124,8 @@ def conditioning_label(edges: tuple[float, float]) -> str:
 def variation_keys() -> list[str]:
     """Every parameter a variation may set."""
     noise = [f"noise.{k}" for k in NOISE_FIELDS if k != "seed"]
-    return ["seed", *[f"soil.{k}" for k in SOIL_FIELDS], *noise]
+    return ["seed", *[f"soil.{k}" for k in SOIL_FIELDS], *noise,
+            *[f"base.{k}" for k in BASE_FIELDS]]
 
 
 def varied_scenario(scenario: str | Path, variation: Iterable[tuple[str, Value]]) -> Scenario:

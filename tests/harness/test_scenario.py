@@ -80,6 +80,15 @@ def test_the_force_estimate_s_biases_may_be_negative_and_reach_the_plant(tmp_pat
     assert scenario.driver.deadband == 0.02
 
 
+def test_the_site_s_ground_reaches_the_plant_and_defaults_to_the_machine_file_s(tmp_path):
+    default = load_scenario(write(tmp_path, BASE))
+    base = default.machine.base
+    assert (default.ground.k_b, default.ground.c_b) == (base.k_b, base.c_b)
+    text = BASE.replace("[start]", "[base]\nk_b = 3.0e7\n[start]")
+    site = load_scenario(write(tmp_path, text, "site.toml")).plant_overrides()
+    assert (site["k_b"], site["c_b"]) == (3.0e7, base.c_b)
+
+
 def test_without_a_start_table_the_machine_s_nominal_pose_is_the_start(tmp_path):
     text = BASE.replace("[start]\nq_deg = [40.0, -100.0, -60.0]\n", "")
     scenario = load_scenario(write(tmp_path, text))
@@ -144,6 +153,11 @@ def test_a_machine_path_relative_to_the_scenario(tmp_path):
          r"driver: field 'deadband': expected a number ≥ 0, got -0.01"),
         ("[start]", "[soil]\nbearing = 0.0\n[start]",
          r"soil: field 'bearing': expected a positive number, got 0.0"),
+        ("[start]", "[base]\nk_b = 0.0\n[start]",
+         r"base: field 'k_b': expected a positive number, got 0.0"),
+        ("[start]", "[base]\nc_b = -1.0\n[start]",
+         r"base: field 'c_b': expected a number ≥ 0, got -1.0"),
+        ("[start]", "[base]\ntrack_length = 3.0\n[start]", r"base: unknown key 'track_length'"),
     ],
 )
 def test_error_names_file_field_and_expectation(tmp_path, old, new, expected):

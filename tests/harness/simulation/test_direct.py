@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 
 from harness.scenario import load_scenario
-from harness.simulation.direct import closed_loop, run_plant
+from harness.simulation.direct import closed_loop, run_direct, run_plant
 from models.mechanics.decomposition import decompose
 from models.plant.hydraulics import actuators
 from models.plant.model import plant_model, plant_state_layout
@@ -151,3 +152,27 @@ def test_the_payload_never_exceeds_the_bucket_s_capacity():
     payload = run_plant(scenario, overrides={"bucket_capacity": 0.05}).signals["true_payload"]
     capacity = 0.05 * scenario.soil.density
     assert 0.9 * capacity < payload.max() <= capacity
+
+
+def test_a_scenario_s_site_ground_is_the_plant_s_and_not_the_seat_s(tmp_path):
+    """A scenario's ``[base]`` sets the ground under the tracks for the plant only: at rest
+    the base's tilt under the machine's weight is ``θ = −τ_g / (k_b + G')``, inversely
+    proportional to ``k_b`` but for gravity's own (destabilising) stiffness ``G'``, about 1 %
+    of ``k_b`` here, so twice the stiffness gives 0.5 of the tilt within 1 %; the run is the
+    plant's with ``k_b`` overridden, bit for bit; the seat unit still uses the machine
+    file's ground."""
+    paper = load_scenario("paper_cycle")
+    source = Path(paper.source).read_text(encoding="utf-8")
+    machine = paper.machine
+    stiff = 2.0 * machine.base.k_b
+    path = tmp_path / "stiff_site.toml"
+    path.write_text(source.replace("[driver]", f"[base]\nk_b = {stiff!r}\n\n[driver]", 1))
+    site = dataclasses.replace(load_scenario(path), duration=1.0)
+    on_file = dataclasses.replace(paper, duration=1.0)
+    tilt_site = run_plant(site).signals["true_q1"].to_numpy()
+    tilt_file = run_plant(on_file).signals["true_q1"].to_numpy()
+    assert abs(tilt_site[0] / tilt_file[0] - 0.5) <= 0.005
+    overridden = run_plant(on_file, overrides={"k_b": stiff}).signals
+    np.testing.assert_array_equal(run_plant(site).signals.to_numpy(), overridden.to_numpy())
+    seat = run_direct(site, {"coupled": 1})
+    assert np.all(seat.signals["k_b_est"].to_numpy() == machine.base.k_b)

@@ -3,7 +3,9 @@ bit through the same master, logs replay, failures leave nothing behind."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -150,3 +152,23 @@ def test_run_command_writes_metadata(tmp_path, fmus, monkeypatch):
     assert meta["scenario"] == SCENARIO and meta["backend"] == "direct"
     signals = pd.read_parquet(out / "signals.parquet")
     assert signals["latency"].iloc[0] < 0.1  # 10 Hz conditioning: far below the 1 Hz 0.36 s
+
+
+def test_a_site_s_ground_reaches_both_plant_instances_through_fmpy(tmp_path, fmus):
+    """A scenario's ``[base]`` (the ground under the tracks at the site) is set on the plant
+    FMU and its twin as on the direct backend's plant: the two backends agree, and the tilt at
+    rest is the stiffer ground's, not the machine file's."""
+    paper = load_scenario("paper_cycle")
+    k_b, c_b = 2.0 * paper.machine.base.k_b, 2.0 * paper.machine.base.c_b
+    path = tmp_path / "stiff_site.toml"
+    text = Path(paper.source).read_text(encoding="utf-8")
+    path.write_text(text.replace("[driver]", f"[base]\nk_b = {k_b!r}\nc_b = {c_b!r}\n\n[driver]",
+                                 1))
+    site = dataclasses.replace(load_scenario(path), duration=2.0)
+    fmu = run_fmu(site, {}, fmus["ExcavatorPlant"], fmus["SalientSeat"]).signals
+    direct = run_direct(site, {}).signals
+    for column in ("true_q1", "true_ddq1", "true_q1_soil", "omega_seat", "seat_alpha"):
+        a, b = direct[column].to_numpy(), fmu[column].to_numpy()
+        assert np.max(np.abs(a - b)) <= 1e-9 * max(1.0, float(np.max(np.abs(a)))), column
+    on_file = run_direct(dataclasses.replace(site, ground=paper.ground), {}).signals
+    assert fmu["true_q1"].iloc[0] / on_file["true_q1"].iloc[0] == pytest.approx(0.5, abs=0.005)

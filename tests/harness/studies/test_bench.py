@@ -104,6 +104,8 @@ def test_variations_change_what_they_name():
     varied = varied_scenario(SCENARIO, (("soil.cutting", 2.5e5), ("seed", 7), ("noise.imu", 0.0)))
     assert varied.soil.cutting == 2.5e5 and varied.seed == 7 and varied.noise.imu == 0.0
     assert varied.soil.stiffness == base.soil.stiffness
+    site = varied_scenario(SCENARIO, (("base.c_b", 2.0e5),))
+    assert site.ground.c_b == 2.0e5 and site.ground.k_b == base.ground.k_b
     with pytest.raises(SweepError, match=r"variation 'soil\.colour': unknown"):
         varied_scenario(SCENARIO, (("soil.colour", 1.0),))
     assert len(grid({"seed": [1, 2, 3], "soil.cutting": [1e5, 2e5]})) == 6
