@@ -287,3 +287,25 @@ def test_a_real_interrupt_of_an_fmu_run_cleans_up(tmp_path, private_tmp):
                                             " half-written)")
     assert list(tmp.iterdir()) == [] and not (tmp_path / "run").exists()
     assert not list(tmp_path.glob(".run.*"))
+
+
+def test_a_run_on_a_site_s_ground_finds_it_while_it_runs(tmp_path):
+    """A user's scenario on a ground twice as stiff as the machine file's (``[base]``), run
+    through the FMUs with the design that identifies the ground: by the end of the paper cycle
+    the unit's estimate is within 10 % of the site's ground (the issue's bound; measured 3.0 %
+    and 5.9 %), while the same run without identification keeps the file's values."""
+    machine = load_machine()
+    k_b, c_b = 2.0 * machine.base.k_b, 2.0 * machine.base.c_b
+    source = Path(load_scenario("paper_cycle").source).read_text(encoding="utf-8")
+    site = tmp_path / "stiff_site.toml"
+    site.write_text(source.replace("[driver]", f"[base]\nk_b = {k_b!r}\nc_b = {c_b!r}\n\n"
+                                   "[driver]", 1))
+    estimates = {}
+    for design in ("selective_coupled_ground", "selective_coupled"):
+        out = tmp_path / design
+        assert main(["run", str(site), "--design", design, "--out", str(out)]) == 0
+        signals = read_run(out).signals
+        estimates[design] = (signals["k_b_est"].iloc[-1], signals["c_b_est"].iloc[-1])
+    k_est, c_est = estimates["selective_coupled_ground"]
+    assert abs(k_est / k_b - 1.0) <= 0.1 and abs(c_est / c_b - 1.0) <= 0.1
+    assert estimates["selective_coupled"] == (machine.base.k_b, machine.base.c_b)
