@@ -10,6 +10,7 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
+from harness.scenario import load_scenario, scenario_path
 from models.machine import MACHINES_DIR
 
 #: name, a (m), c (m), m (kg), I (kg·m²), q_min, q_max, nominal angle (rad), a timeline target
@@ -110,3 +111,17 @@ def scaled_machine_text(length: float, mass: float, ground: float = 1.0,
         lines += [f"{k} = {_toml_value(_scaled(k, v, length, mass, ground))}"
                   for k, v in table.items()]
     return "\n".join(lines) + "\n"
+
+
+def write_site_scenario(folder: Path, ground: float, scenario: str = "paper_cycle") -> Path:
+    """A shipped scenario on a site whose ground under the tracks is ``ground`` times as stiff
+    and as damped as its machine file's (the scenario's ``[base]`` table; the shipped one has
+    none)."""
+    source = scenario_path(scenario).read_text(encoding="utf-8")
+    base = load_scenario(scenario).machine.base
+    assert "\n[base]" not in source and "\n[driver]" in source
+    path = folder / f"{scenario}_site_{ground:g}.toml"
+    path.write_text(source.replace(
+        "\n[driver]", f"\n[base]\nk_b = {ground * base.k_b!r}\nc_b = {ground * base.c_b!r}\n\n"
+        "[driver]", 1))
+    return path

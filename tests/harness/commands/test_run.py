@@ -28,7 +28,7 @@ from harness.simulation.fmpy_master import run_fmu
 from models.fmu.build import ensure_fmu, fmu_cache_dir, fmu_guid
 from models.fmu.registry import unit_model
 from models.machine import DEFAULT_MACHINE, load_machine
-from tests.helpers.machines import write_scenario
+from tests.helpers.machines import write_scenario, write_site_scenario
 
 ROOT = Path(__file__).resolve().parents[3]
 SCENARIO = "bucket_impact"
@@ -296,10 +296,7 @@ def test_a_run_on_a_site_s_ground_finds_it_while_it_runs(tmp_path):
     and 5.9 %), while the same run without identification keeps the file's values."""
     machine = load_machine()
     k_b, c_b = 2.0 * machine.base.k_b, 2.0 * machine.base.c_b
-    source = Path(load_scenario("paper_cycle").source).read_text(encoding="utf-8")
-    site = tmp_path / "stiff_site.toml"
-    site.write_text(source.replace("[driver]", f"[base]\nk_b = {k_b!r}\nc_b = {c_b!r}\n\n"
-                                   "[driver]", 1))
+    site = write_site_scenario(tmp_path, 2.0)
     estimates = {}
     for design in ("selective_coupled_ground", "selective_coupled"):
         out = tmp_path / design

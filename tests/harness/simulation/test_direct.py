@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 from functools import cache
-from pathlib import Path
 
 import numpy as np
 
@@ -16,6 +15,7 @@ from models.plant.model import plant_model, plant_state_layout
 from models.seat_filter import seat_filter_model
 from tests.helpers.conditioning_reference import causal_conditioned
 from tests.helpers.kinematics import bucket_point_motion
+from tests.helpers.machines import write_site_scenario
 
 #: The paper's Table II (s): every event of the plant must match one of these to ±1 s.
 PAPER_EVENTS = {"ground_contact": [(8.0, 9.0), (34.0, 35.0)], "dump": [(27.0, 28.0)]}
@@ -162,17 +162,15 @@ def test_a_scenario_s_site_ground_is_the_plant_s_and_not_the_seat_s(tmp_path):
     plant's with ``k_b`` overridden, bit for bit; the seat unit still uses the machine
     file's ground."""
     paper = load_scenario("paper_cycle")
-    source = Path(paper.source).read_text(encoding="utf-8")
     machine = paper.machine
     stiff = 2.0 * machine.base.k_b
-    path = tmp_path / "stiff_site.toml"
-    path.write_text(source.replace("[driver]", f"[base]\nk_b = {stiff!r}\n\n[driver]", 1))
-    site = dataclasses.replace(load_scenario(path), duration=1.0)
+    site = dataclasses.replace(load_scenario(write_site_scenario(tmp_path, 2.0)), duration=1.0)
     on_file = dataclasses.replace(paper, duration=1.0)
     tilt_site = run_plant(site).signals["true_q1"].to_numpy()
     tilt_file = run_plant(on_file).signals["true_q1"].to_numpy()
     assert abs(tilt_site[0] / tilt_file[0] - 0.5) <= 0.005
-    overridden = run_plant(on_file, overrides={"k_b": stiff}).signals
+    overridden = run_plant(on_file, overrides={"k_b": stiff, "c_b": 2.0 * machine.base.c_b}
+                           ).signals
     np.testing.assert_array_equal(run_plant(site).signals.to_numpy(), overridden.to_numpy())
     seat = run_direct(site, {"coupled": 1})
     assert np.all(seat.signals["k_b_est"].to_numpy() == machine.base.k_b)

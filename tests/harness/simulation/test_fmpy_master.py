@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -20,6 +19,7 @@ from harness.simulation.direct import run_direct, run_seat
 from harness.simulation.fmpy_master import run_fmu
 from models.fmu.registry import unit_model
 from models.machine import load_machine
+from tests.helpers.machines import write_site_scenario
 
 SCENARIO = "bucket_impact"
 
@@ -159,12 +159,7 @@ def test_a_site_s_ground_reaches_both_plant_instances_through_fmpy(tmp_path, fmu
     FMU and its twin as on the direct backend's plant: the two backends agree, and the tilt at
     rest is the stiffer ground's, not the machine file's."""
     paper = load_scenario("paper_cycle")
-    k_b, c_b = 2.0 * paper.machine.base.k_b, 2.0 * paper.machine.base.c_b
-    path = tmp_path / "stiff_site.toml"
-    text = Path(paper.source).read_text(encoding="utf-8")
-    path.write_text(text.replace("[driver]", f"[base]\nk_b = {k_b!r}\nc_b = {c_b!r}\n\n[driver]",
-                                 1))
-    site = dataclasses.replace(load_scenario(path), duration=2.0)
+    site = dataclasses.replace(load_scenario(write_site_scenario(tmp_path, 2.0)), duration=2.0)
     fmu = run_fmu(site, {}, fmus["ExcavatorPlant"], fmus["SalientSeat"]).signals
     direct = run_direct(site, {}).signals
     for column in ("true_q1", "true_ddq1", "true_q1_soil", "omega_seat", "seat_alpha"):
