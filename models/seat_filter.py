@@ -31,7 +31,8 @@ step runs, in order, one function per stage:
    ``alpha_total = H[−Σ d_c]``; with ``coupled`` the bucket force's source goes through the
    small-motion model of the compliant machine on the tracks' one-sided contact instead,
    handed over to the IMU path where the soil drives the machine beyond that model's range
-   (:mod:`models.seat.coupled`).
+   (:mod:`models.seat.coupled`) and while the identified ground still moves fast
+   (:func:`models.seat.identification.unsettled_share`).
 5. :func:`selection`: ``source_mode`` 0 uses ``alpha_sel``; 1 uses the IMU path ``alpha_imu``
    (derivative of the conditioned IMU pitch rate). Either then passes the optional 4–5 Hz
    band-stop (``bandstop``) and the optional 2nd-order low-pass (``post_lowpass_hz`` > 0).
@@ -584,6 +585,9 @@ class Ground:
 
     k_b: ca.SX
     c_b: ca.SX
+    unsettled: ca.SX
+    """The share of the soil's part handed to the IMU while the identified ground moves (0
+    when identification is off)."""
     state: dict
     """Next value of ``ground``."""
 
@@ -604,7 +608,8 @@ def ground(checks: Safety, signals: Conditioned, model: Decomposed, u: ca.SX, S:
                                               C["identify_band"], C["latency"], h)
     identify = P["base_identify"] > 0.5
     return Ground(ca.if_else(identify, estimate.k_b, P["k_b"]),
-                  ca.if_else(identify, estimate.c_b, P["c_b"]), {"ground": estimate.state})
+                  ca.if_else(identify, estimate.c_b, P["c_b"]),
+                  ca.if_else(identify, estimate.unsettled, 0.0), {"ground": estimate.state})
 
 
 # ---------------------------------------------------------------- 4. seat transfer
@@ -640,14 +645,16 @@ class Transfer:
     """Next values of ``seat_sel``, ``seat_total``, ``coupled`` and ``beyond``."""
 
 
-def seat_transfer(model: Decomposed, signals: Conditioned, k_b, c_b, S: VectorView,
+def seat_transfer(model: Decomposed, signals: Conditioned, under: Ground, S: VectorView,
                   P: VectorView, started, n: int, h: float) -> Transfer:
     """Stage 4: ``alpha_sel = H[−Σ w_c d_c]`` and ``alpha_total = H[−Σ d_c]`` on the ground
     ``k_b``, ``c_b``; with ``coupled`` the bucket force's source goes through the compliant
     machine on the tracks' one-sided contact instead (:mod:`models.seat.coupled`), faded towards
     ``w_ext · alpha_imu`` for the share of the machine beyond the model's range that the soil
-    causes (the run's share times one minus the twin's), and the other selected sources
-    through ``H``."""
+    causes (the run's share times one minus the twin's) and for the share the identified
+    ground is still moving (``under.unsettled``), and the other selected sources through
+    ``H``, all on the ground ``under``."""
+    k_b, c_b = under.k_b, under.c_b
     inertia = ca.if_else(P["I_b"] > 0, P["I_b"], model.M[0, 0])
     coupled = P["coupled"] > 0.5
     weights = _weights(P, n)
@@ -677,7 +684,8 @@ def seat_transfer(model: Decomposed, signals: Conditioned, k_b, c_b, S: VectorVi
     target = run_beyond * (1.0 - twin_beyond)
     share = coupled_model.blend(ca.if_else(started, S["beyond"], target), target,
                                 P["beyond_release"], h)
-    soil = (1.0 - share) * alpha_machine + share * weights[0] * signals.alpha_imu
+    imu_share = 1.0 - (1.0 - share) * (1.0 - under.unsettled)
+    soil = (1.0 - imu_share) * alpha_machine + imu_share * weights[0] * signals.alpha_imu
     alpha_sel = ca.if_else(coupled, alpha_rigid + soil, alpha_rigid)
     return Transfer(alpha_sel, alpha_total, ca.logic_and(coupled, target > 0), {
         "seat_sel": sel_next, "seat_total": total_next, "coupled": machine_next,
@@ -802,7 +810,7 @@ def _step_function(
     signals = base_motion(conditioning(checks.clean, S, C, started, n, h), S, P, started, h)
     model = decomposition(signals, P, n)
     under = ground(checks, signals, model, u, S, C, P, started, n, h)
-    transfer = seat_transfer(model, signals, under.k_b, under.c_b, S, P, started, n, h)
+    transfer = seat_transfer(model, signals, under, S, P, started, n, h)
     chosen = selection(transfer.alpha_sel, signals.alpha_imu, S, C, P, started)
     command = seat_command(chosen.alpha, checks.gain, S, P, started, h)
 

@@ -77,18 +77,22 @@ EXCITATION_TIME = 1.0
 #: Largest share of the tracks' kern at which the base's equation is the spring's (the whole
 #: track length on the ground, with a margin for the estimate of the ground's moment).
 KERN_SHARE_MAX = 0.9
+#: Time constant of the smoothing of the estimate's rate of change (s).
+SETTLING_TIME = 0.1
 #: Default bounds as multiples of the machine file's ``k_b``, ``c_b``.
 BOUND_FACTORS = (0.1, 10.0)
 
 
 def state_layout() -> VectorLayout:
     """The identification's state: ϑ, P (column-major), time since the last bad input, the
-    running moments E[z], E[z²] of the filtered elastic and damping torques, the high-pass
-    band's filters' states of θ, ω and y (high-pass, low-pass)."""
+    estimate's smoothed rate of change (:func:`unsettled_share`), the running moments E[z],
+    E[z²] of the filtered elastic and damping torques, the band's filters' states of θ, ω and
+    y (high-pass, low-pass)."""
     layout = VectorLayout()
     layout.add("theta", 2)
     layout.add("cov", 4)
     layout.add("since_bad", 1)
+    layout.add("settling", 1)
     layout.add("moments", 4)
     layout.add("band", 12)
     return layout
@@ -113,6 +117,10 @@ def identification_parameters(machine: Machine) -> tuple[Variable, ...]:
         _par("identify_min_torque", "standard deviation over the last second of the base's"
              " band-passed elastic plus damping torque (at k_b, c_b) below which the estimate"
              " does not learn", 3.0e3, "N.m", lo=0, hi=1e9),
+        _par("identify_settle_rate", "rate of change of the identified k_b (|d ln k_b/dt|,"
+             " smoothed over 0.1 s) at which the coupled model hands the soil's part of the"
+             " command wholly to w_ext times the IMU's acceleration, in proportion below it"
+             " (0: never)", 3.0, "1/s", lo=0, hi=1e6),
         _par("k_b_min", "lower bound of the identified k_b", low * k_b, "N.m/rad", lo=1e-6,
              hi=1e15),
         _par("k_b_max", "upper bound of the identified k_b", high * k_b, "N.m/rad", lo=1e-6,
@@ -149,6 +157,9 @@ class GroundEstimate:
 
     k_b: ca.SX
     c_b: ca.SX
+    unsettled: ca.SX
+    """The share of the soil's part the coupled model hands to the IMU while the estimate
+    moves (0 … 1, :func:`unsettled_share`)."""
     state: ca.SX
 
 
@@ -221,7 +232,20 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
     )
     kept = ca.vertcat(theta_est, S["cov"])
     learned = ca.if_else(learning, candidate, kept)
+    settling, unsettled = unsettled_share(S["settling"], theta_est[0], learned[0],
+                                          P["identify_settle_rate"], h)
     return GroundEstimate(
-        k_b=learned[0] * k0, c_b=learned[1] * c0,
-        state=ca.vertcat(learned, since_bad, moments, band_next),
+        k_b=learned[0] * k0, c_b=learned[1] * c0, unsettled=unsettled,
+        state=ca.vertcat(learned, since_bad, settling, moments, band_next),
     )
+
+
+def unsettled_share(settling, k_before, k_after, settle_rate, h: float):
+    """The estimate's rate of change ``ρ = |Δ ln k_b| / h`` smoothed over
+    :data:`SETTLING_TIME` (first order) and the share ``min(1, ρ / identify_settle_rate)`` of
+    the soil's part that the coupled model hands to the IMU while the ground in use moves that
+    fast (0 when ``identify_settle_rate`` is 0); returns ``(ρ, share)``."""
+    change = ca.fabs(ca.log(ca.fmax(k_after, 1e-300)) - ca.log(ca.fmax(k_before, 1e-300))) / h
+    rate = settling + (h / SETTLING_TIME) * (change - settling)
+    share = ca.if_else(settle_rate > 0, ca.fmin(1.0, rate / ca.fmax(settle_rate, 1e-300)), 0.0)
+    return rate, share

@@ -70,17 +70,18 @@ def test_soft_and_hard_ground_are_found_within_one_dig_cycle(factor):
 @pytest.mark.parametrize("factor", [0.5, 2.0])
 def test_feel_on_an_identified_ground_is_the_feel_on_the_known_one(factor):
     """The soil's feel of the coupled design identifying the ground against the same design
-    told the plant's ground in the first cycle (measured 0.979 against 0.979 on 0.5×, 0.912
-    against 0.934 on 2×: on the stiff ground the first 0.37 s of soil contact, before the
-    estimate's first sample, runs on the file's values, half the ground's; over a shift the gap
-    closes, see the next test)."""
+    told the plant's ground in the first cycle, within the issue's 0.02 (measured 0.979 against
+    0.979 on 0.5×, 0.924 against 0.934 on 2×: on the stiff ground the first 0.37 s of soil
+    contact, before the estimate's first sample, runs on the file's values, half the ground's,
+    and the estimate's first jump hands the soil's part to the IMU for a moment; 0.912 without
+    that hand-over; over a shift the gap closes, see the next test)."""
     run = ground_run(factor)
     u = run.signals[seat_input_columns(MACHINE.n)].to_numpy(dtype=float)
     truth, t = run.signals["true_ddq1_soil"].to_numpy(), run.signals["t"].to_numpy()
     known = DESIGN | {"base_identify": 0, "k_b": factor * K_FILE, "c_b": factor * C_FILE}
     identified = soil_feel(run_seat(MACHINE, u, DESIGN)["seat_alpha"].to_numpy(), truth, t)
     told = soil_feel(run_seat(MACHINE, u, known)["seat_alpha"].to_numpy(), truth, t)
-    assert identified.correlation >= told.correlation - 0.025
+    assert identified.correlation >= told.correlation - 0.02
     # and better than the machine file's ground, which the unit would use otherwise
     on_file = soil_feel(run_seat(MACHINE, u, DESIGN | {"base_identify": 0})["seat_alpha"]
                         .to_numpy(), truth, t)
@@ -90,7 +91,7 @@ def test_feel_on_an_identified_ground_is_the_feel_on_the_known_one(factor):
 def test_over_a_shift_the_identified_ground_keeps_the_known_grounds_feel():
     """The first four 30 s cycles of shift_10min on the stiff ground (2×), where the first
     cycle's dig runs partly on the file's values: over them the identified design's soil
-    correlation is within 0.02 of the design told the ground (measured 0.878 against 0.886,
+    correlation is within 0.02 of the design told the ground (measured 0.877 against 0.887,
     on the file's ground 0.837; over all twenty cycles 0.878 against 0.882)."""
     factor = 2.0
     run = run_plant(replace(load_scenario("shift_10min"), duration=120.0),
@@ -209,3 +210,28 @@ def test_fmu_state_restore_includes_the_estimate():
     np.testing.assert_array_equal(from_blob, straight)
     # it did learn meanwhile: from the file's value, half the ground's, to within 3 % (1.7 %)
     assert abs(straight[-1, 0] / (2.0 * K_FILE) - 1.0) <= 0.03
+
+
+def test_while_the_estimate_moves_the_soil_s_part_goes_to_the_imu_in_proportion():
+    """``identify_settle_rate``: the soil's part of the command is ``(1 − u)`` of the coupled
+    model's plus ``u`` of ``w_ext · alpha_imu``, ``u = min(1, ρ / rate)`` with ``ρ`` the
+    estimate's ``|Δ ln k_b| / h`` smoothed to first order over 0.1 s. Recomputed here from the
+    unit's own ``k_b_est`` output with numpy: the command with the hand-over is that blend of
+    the command without it and the IMU's acceleration (the estimate itself does not depend on
+    it), and the hand-over is at work only around the estimate's jumps."""
+    u = ground_record(2.0)
+    rate = 3.0
+    with_it = run_seat(MACHINE, u, DESIGN | {"identify_settle_rate": rate})
+    without = run_seat(MACHINE, u, DESIGN | {"identify_settle_rate": 0.0})
+    k = with_it["k_b_est"].to_numpy()
+    np.testing.assert_array_equal(k, without["k_b_est"].to_numpy())
+    change = np.abs(np.diff(np.log(k), prepend=np.log(k[0]))) * FS
+    smoothed = np.zeros_like(change)
+    for i in range(1, change.size):
+        smoothed[i] = smoothed[i - 1] + (1.0 / (0.1 * FS)) * (change[i] - smoothed[i - 1])
+    share = np.minimum(1.0, smoothed / rate)
+    expected = ((1.0 - share) * without["alpha_sel"].to_numpy()
+                + share * without["alpha_imu"].to_numpy())
+    got = with_it["alpha_sel"].to_numpy()
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+    assert 0.0 < np.mean(share > 0.01) < 0.1 and share.max() == 1.0
