@@ -21,6 +21,7 @@ from harness.runs import read_run
 from harness.scenario import load_scenario
 from harness.simulation.direct import run_direct
 from models.fmu.registry import unit_model
+from tests.helpers.tables import assert_signals_close, metric_value
 
 SCENARIO = "bucket_impact"
 FIELDS = {"scenario", "scenario_file", "duration", "design", "designs_file", "parameters",
@@ -58,11 +59,7 @@ def test_main_run_equals_a_direct_run_of_the_same_scenario(outputs):
     scenario = load_scenario(SCENARIO)
     design = select_design(unit_model("SalientSeat", scenario.machine), "selective_ext")
     direct = run_direct(scenario, design.parameters)
-    assert list(run.signals.columns) == list(direct.signals.columns)
-    for column in direct.signals.columns:
-        a = run.signals[column].to_numpy(dtype=float)
-        b = direct.signals[column].to_numpy(dtype=float)
-        assert np.max(np.abs(a - b)) <= 1e-9 * max(1.0, float(np.max(np.abs(b)))), column
+    assert_signals_close(direct.signals, run.signals)
     pd.testing.assert_frame_equal(run.events, direct.events)
 
 
@@ -89,10 +86,7 @@ def test_the_metrics_are_the_signals_numbers(outputs):
     run = read_run(outputs / "run")
 
     def value(group: str, metric: str, signal: str) -> float:
-        hit = metrics[(metrics.group == group) & (metrics.metric == metric)
-                      & (metrics.signal == signal)]
-        assert len(hit) == 1, (group, metric, signal)
-        return float(hit.value.iloc[0])
+        return metric_value(metrics, group, metric, signal)
 
     # the 4–5 Hz share of the seat command's 0–6 Hz amplitude (mean removed)
     x = run.signals["seat_alpha"].to_numpy()

@@ -29,18 +29,12 @@ from models.fmu.build import ensure_fmu, fmu_cache_dir, fmu_guid
 from models.fmu.registry import unit_model
 from models.machine import DEFAULT_MACHINE, load_machine
 from tests.helpers.machines import write_scenario, write_site_scenario
+from tests.helpers.tables import assert_signals_close
 
 ROOT = Path(__file__).resolve().parents[3]
 SCENARIO = "bucket_impact"
 META_FIELDS = {"scenario", "scenario_file", "duration", "design", "designs_file", "parameters",
                "machine", "n", "dt", "backend", "wall_time_s"}
-
-
-def signals_equal(a: pd.DataFrame, b: pd.DataFrame, tol: float = 1e-9) -> None:
-    assert list(a.columns) == list(b.columns)
-    for column in a.columns:
-        x, y = a[column].to_numpy(dtype=float), b[column].to_numpy(dtype=float)
-        assert np.max(np.abs(x - y)) <= tol * max(1.0, float(np.max(np.abs(y)))), column
 
 
 @pytest.fixture(autouse=True)
@@ -63,7 +57,7 @@ def test_machines_of_2_to_5_links_run_end_to_end_through_both_backends(tmp_path,
                      "--out", str(out)]) == 0
         runs[backend] = read_run(out)
     assert runs["fmu"].meta["backend"] == "fmu" and runs["direct"].meta["n"] == n
-    signals_equal(runs["fmu"].signals, runs["direct"].signals)
+    assert_signals_close(runs["direct"].signals, runs["fmu"].signals)
     signals = runs["fmu"].signals
     assert {f"tau_ex{k}" for k in range(1, n + 1)} <= set(signals.columns)
     assert f"q{n + 1}" not in signals.columns and len(signals) == 400

@@ -25,6 +25,7 @@ from models.conditioning.offline import nine_point_derivative
 from models.machine import load_machine
 from tests.helpers.feel_reference import brute_feel
 from tests.helpers.synthetic_run import EVENTS, write_run
+from tests.helpers.tables import metric_value as value
 
 DT = 0.005
 
@@ -38,12 +39,6 @@ def scored(run_dir: Path):
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return write_run(tmp_path_factory.mktemp("metrics") / "run")
-
-
-def value(table: pd.DataFrame, group: str, metric: str, signal_name: str) -> float:
-    hit = table[(table.group == group) & (table.metric == metric) & (table.signal == signal_name)]
-    assert len(hit) == 1, (group, metric, signal_name)
-    return float(hit.value.iloc[0])
 
 
 def test_table_layout_and_keys(scored) -> None:

@@ -20,6 +20,7 @@ from harness.simulation.fmpy_master import run_fmu
 from models.fmu.registry import unit_model
 from models.machine import load_machine
 from tests.helpers.machines import write_site_scenario
+from tests.helpers.tables import assert_signals_close
 
 SCENARIO = "bucket_impact"
 
@@ -39,12 +40,7 @@ def both(fmus):
 
 def test_fmu_and_direct_backends_give_the_same_signals(both):
     direct, fmu = both
-    assert list(direct.signals.columns) == list(fmu.signals.columns)
-    for column in direct.signals.columns:
-        a = direct.signals[column].to_numpy(dtype=float)
-        b = fmu.signals[column].to_numpy(dtype=float)
-        scale = max(1.0, float(np.max(np.abs(a))))
-        assert np.max(np.abs(a - b)) <= 1e-9 * scale, column
+    assert_signals_close(direct.signals, fmu.signals)
     pd.testing.assert_frame_equal(direct.events, fmu.events)
 
 
@@ -162,8 +158,7 @@ def test_a_site_s_ground_reaches_both_plant_instances_through_fmpy(tmp_path, fmu
     site = dataclasses.replace(load_scenario(write_site_scenario(tmp_path, 2.0)), duration=2.0)
     fmu = run_fmu(site, {}, fmus["ExcavatorPlant"], fmus["SalientSeat"]).signals
     direct = run_direct(site, {}).signals
-    for column in ("true_q1", "true_ddq1", "true_q1_soil", "omega_seat", "seat_alpha"):
-        a, b = direct[column].to_numpy(), fmu[column].to_numpy()
-        assert np.max(np.abs(a - b)) <= 1e-9 * max(1.0, float(np.max(np.abs(a)))), column
+    assert_signals_close(direct, fmu, ["true_q1", "true_ddq1", "true_q1_soil", "omega_seat",
+                                       "seat_alpha"])
     on_file = run_direct(dataclasses.replace(site, ground=paper.ground), {}).signals
     assert fmu["true_q1"].iloc[0] / on_file["true_q1"].iloc[0] == pytest.approx(0.5, abs=0.005)
