@@ -44,8 +44,10 @@ equation holds, the filtered signals keep it.
   ``k₀ θ_f`` and ``c₀ ω_f``, swing with a standard deviation over the last ``EXCITATION_TIME``
   (running first and second moments, ``σ² = E[z²] − E[z]²``, summed over the two) of at least
   ``identify_min_torque`` — the swing must stand out of the sensors' noise for a while, not in
-  a single noisy sample (the default, 3 kN·m, is about three times what the shipped sensors'
-  noise gives in the band at 10 Hz conditioning, 0.9 kN·m on average);
+  a single noisy sample. The sensors' noise is a tilt and a rate, whatever the machine, so its
+  torque grows with the ground: the default is ``k_b`` times :data:`MIN_TILT_SWING`, about
+  three times the band-passed swing the shipped sensors' noise gives at 10 Hz conditioning
+  (4.6e-5 rad on average; 2.9 kN·m on the shipped machine);
 - the update is finite (a non-finite one is discarded).
 """
 
@@ -77,6 +79,9 @@ EXCITATION_TIME = 1.0
 #: Largest share of the tracks' kern at which the base's equation is the spring's (the whole
 #: track length on the ground, with a margin for the estimate of the ground's moment).
 KERN_SHARE_MAX = 0.9
+#: The band-passed tilt swing (rad) that ``identify_min_torque``'s default asks for, times the
+#: machine file's ``k_b`` (module docstring).
+MIN_TILT_SWING = 1.5e-4
 #: Time constant of the smoothing of the estimate's rate of change (s).
 SETTLING_TIME = 0.1
 #: Default bounds as multiples of the machine file's ``k_b``, ``c_b``.
@@ -116,7 +121,8 @@ def identification_parameters(machine: Machine) -> tuple[Variable, ...]:
              " identification fits (above the base's rocking mode)", 3.0, "Hz", lo=0.02, hi=90),
         _par("identify_min_torque", "standard deviation over the last second of the base's"
              " band-passed elastic plus damping torque (at k_b, c_b) below which the estimate"
-             " does not learn", 3.0e3, "N.m", lo=0, hi=1e9),
+             " does not learn (default: k_b times 1.5e-4 rad)", MIN_TILT_SWING * k_b, "N.m",
+             lo=0, hi=1e9),
         _par("identify_settle_rate", "rate of change of the identified k_b (|d ln k_b/dt|,"
              " smoothed over 0.1 s) at which the coupled model hands the soil's part of the"
              " command wholly to w_ext times the IMU's acceleration, in proportion below it"

@@ -114,13 +114,14 @@ def scaled_machine_text(length: float, mass: float, ground: float = 1.0,
 
 
 def write_site_scenario(folder: Path, ground: float, scenario: str = "paper_cycle") -> Path:
-    """A shipped scenario on a site whose ground under the tracks is ``ground`` times as stiff
-    and as damped as its machine file's (the scenario's ``[base]`` table; the shipped one has
-    none)."""
+    """A scenario (a shipped one's name, or a path: its machine is then looked up beside
+    ``folder``'s copy) on a site whose ground under the tracks is ``ground`` times as stiff
+    and as damped as its machine file's (the scenario's ``[base]`` table, which the scenario
+    must not have yet)."""
     source = scenario_path(scenario).read_text(encoding="utf-8")
     base = load_scenario(scenario).machine.base
     assert "\n[base]" not in source and "\n[driver]" in source
-    path = folder / f"{scenario}_site_{ground:g}.toml"
+    path = folder / f"{Path(scenario).stem}_site_{ground:g}.toml"
     path.write_text(source.replace(
         "\n[driver]", f"\n[base]\nk_b = {ground * base.k_b!r}\nc_b = {ground * base.c_b!r}\n\n"
         "[driver]", 1))

@@ -34,13 +34,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.designs import DEFAULT_DESIGNS
-from harness.scenario import scenario_path
+from harness.designs import DEFAULT_DESIGNS, select_design
+from harness.scenario import load_scenario, scenario_path
 from harness.scores.iso2631 import rms, weighted
-from harness.simulation.direct import run_plant
+from harness.signals import seat_input_columns
+from harness.simulation.direct import run_plant, run_seat
 from harness.studies.bench import TRACES, Case, safe_case_row, varied_scenario
+from models.fmu.registry import unit_model
 from tests.helpers.feel_reference import band_amplitude_sum, brute_feel
-from tests.helpers.machines import scaled_machine_text
+from tests.helpers.machines import scaled_machine_text, write_site_scenario
 
 CONDITIONING = (10.0, 20.0)
 MACHINES = {"mini6": (0.8, 0.45, 0.8), "big20": (1.18, 1.55, 1.1)}
@@ -133,3 +135,28 @@ def test_fine_grading_keeps_the_feel_while_the_force_noise_is_small_against_the_
 
     assert correlation(0.08) >= 0.9
     assert correlation(0.2) <= 0.85
+
+
+@pytest.mark.parametrize("machine", sorted(MACHINES))
+def test_an_outside_machine_finds_its_ground_as_the_shipped_one_does(folder, machine):
+    """``selective_coupled_ground`` on each outside machine standing on a ground twice as
+    stiff as its file's: within one paper cycle its feel comes within the issue's 0.02 of the
+    same design told the ground (measured 0.011 on the 6 t machine, 0.017 on the 20 t one),
+    because the identification's excitation threshold follows the machine's ground (a fixed
+    3 kN·m left 0.030 and 0.033)."""
+    scenario = load_scenario(write_site_scenario(folder, 2.0,
+                                                 _scenario(folder, "paper_cycle", machine)))
+    signals = run_plant(scenario).signals
+    u = signals[seat_input_columns(scenario.machine.n)].to_numpy(dtype=float)
+    truth, t = signals["true_ddq1_soil"].to_numpy(), signals["t"].to_numpy()
+    unit = unit_model("SalientSeat", scenario.machine)
+    design = select_design(unit, "selective_coupled_ground").parameters | {
+        "cond_pass_hz": CONDITIONING[0], "cond_stop_hz": CONDITIONING[1]}
+    told = design | {"base_identify": 0, "k_b": scenario.ground.k_b,
+                     "c_b": scenario.ground.c_b}
+
+    def correlation(parameters: dict) -> float:
+        command = run_seat(scenario.machine, u, parameters)["seat_alpha"].to_numpy()
+        return brute_feel(command, truth, t).correlation
+
+    assert correlation(design) >= correlation(told) - 0.02

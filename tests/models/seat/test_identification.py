@@ -44,8 +44,8 @@ def estimates(u: np.ndarray, overrides: dict | None = None) -> tuple[np.ndarray,
 
 
 #: Bounds on the estimates' relative error: after the dig (12 s) to the end of the cycle, and at
-#: its end (measured, ground 0.5× / 2×: k 1.9 % / 5.1 % and c 12 % / 24 % after the dig, k 0.9 %
-#: / 3.0 % and c 1.8 % / 5.9 % at the end). What they leave: the pendulum inclinometer's tilt
+#: its end (measured, ground 0.5× / 2×: k 1.9 % / 5.2 % and c 12 % / 24 % after the dig, k 1.0 %
+#: / 3.1 % and c 1.8 % / 5.8 % at the end). What they leave: the pendulum inclinometer's tilt
 #: and the IMU's noise in the regressors (least squares then leans toward zero, the more the
 #: stiffer the ground: its swing is the smallest), the payload's couple, which the plant's
 #: force estimate leaves out (1 to 3 % of the base's equation during the carry), and the
@@ -71,9 +71,9 @@ def test_soft_and_hard_ground_are_found_within_one_dig_cycle(factor):
 def test_feel_on_an_identified_ground_is_the_feel_on_the_known_one(factor):
     """The soil's feel of the coupled design identifying the ground against the same design
     told the plant's ground in the first cycle, within the issue's 0.02 (measured 0.979 against
-    0.979 on 0.5×, 0.924 against 0.934 on 2×: on the stiff ground the first 0.37 s of soil
+    0.979 on 0.5×, 0.925 against 0.934 on 2×: on the stiff ground the first 0.37 s of soil
     contact, before the estimate's first sample, runs on the file's values, half the ground's,
-    and the estimate's first jump hands the soil's part to the IMU for a moment; 0.912 without
+    and the estimate's first jump hands the soil's part to the IMU for a moment; 0.910 without
     that hand-over; over a shift the gap closes, see the next test)."""
     run = ground_run(factor)
     u = run.signals[seat_input_columns(MACHINE.n)].to_numpy(dtype=float)
@@ -91,7 +91,7 @@ def test_feel_on_an_identified_ground_is_the_feel_on_the_known_one(factor):
 def test_over_a_shift_the_identified_ground_keeps_the_known_grounds_feel():
     """The first four 30 s cycles of shift_10min on the stiff ground (2×), where the first
     cycle's dig runs partly on the file's values: over them the identified design's soil
-    correlation is within 0.02 of the design told the ground (measured 0.877 against 0.887,
+    correlation is within 0.02 of the design told the ground (measured 0.879 against 0.887,
     on the file's ground 0.837; over all twenty cycles 0.878 against 0.882)."""
     factor = 2.0
     run = run_plant(replace(load_scenario("shift_10min"), duration=120.0),
