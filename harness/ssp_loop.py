@@ -4,14 +4,17 @@ The same connections as the fmpy master (:mod:`harness.simulation.fmpy_master`):
 sensor outputs ``q1 … qn``, ``F_x``, ``F_y``, ``omega_seat`` feed the seat unit's inputs
 ``q[1] … q[n]``, ``F_x``, ``F_y``, ``omega_seat``; the operator's valve commands ``u[2] … u[n]``
 are the system's inputs, the seat command (``seat_alpha``, ``seat_omega``, ``seat_theta``,
-``status``) its outputs. Parameter sets: the machine (both units' machine parameters), the
-scenario (the plant's soil, noise, seed and start pose) and one per design.
+``status``) its outputs. Parameter sets: the machine (both units' machine parameters but the
+ground under the tracks), the scenario (the plant's soil, noise, seed, start pose and the
+site's ground under the tracks, ``k_b`` and ``c_b``) and one per design.
 
 Bindings: the plant gets the scenario's set, then the machine's; the seat gets the default
 design's, then the machine's. The sets share no parameter, so the order does not change the
 result where all bindings are applied; libcosim applies only each component's first binding
 (its SSP loader's default parameter set), and the machine's values are the FMUs' start values
-anyway, so it runs the same system.
+anyway, so it runs the same system. The ground is left out of the machine's set because the
+plant stands on the site's (the scenario's) while the seat unit is told the machine file's,
+its start values.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from harness.designs import Design
-from harness.scenario import Scenario
+from harness.scenario import BASE_FIELDS, Scenario
 from harness.signals import seat_input_columns
 from models.fmu.registry import unit_model
 from models.fmu.ssp import Link, ParameterSet, SspComponent, SspSystem, SystemConnector
@@ -34,15 +37,20 @@ SYSTEM_OUTPUTS = ("seat_alpha", "seat_omega", "seat_theta", "status")
 
 
 def machine_set(machine: Machine) -> ParameterSet:
-    """Both units' machine parameters at the machine's values."""
-    return ParameterSet("machine", {v.name: v.start for v in machine_variables(machine, GROUPS)},
-                        f"machine parameters of {machine.name} ({Path(machine.source).name})")
+    """Both units' machine parameters at the machine's values, the ground under the tracks
+    left to the scenario's set."""
+    values = {v.name: v.start for v in machine_variables(machine, GROUPS)
+              if v.name not in BASE_FIELDS}
+    return ParameterSet("machine", values,
+                        f"machine parameters of {machine.name} ({Path(machine.source).name});"
+                        " the ground under the tracks is the scenario's")
 
 
 def scenario_set(scenario: Scenario) -> ParameterSet:
     return ParameterSet(f"scenario_{scenario.name}", scenario.plant_overrides(),
                         f"ExcavatorPlant settings of scenario {scenario.name}: soil, sensor"
-                        " noise, seed, start pose and payload")
+                        " noise, seed, start pose, payload and the site's ground under the"
+                        " tracks")
 
 
 def design_set(design: Design) -> ParameterSet:

@@ -49,6 +49,7 @@ from models.fmu.ssp import COMPONENTS_ONLY_SSD, DEFAULT_SSD, schema_errors, writ
 from models.machine import load_machine
 from models.sampling import STEP_SIZE
 from tests.helpers.fmu_support import assert_matches, vrs
+from tests.helpers.machines import write_site_scenario
 from tests.helpers.paper_run import SCENARIO, paper_run, seat_inputs, valve_commands
 
 COMMAND = ("seat_alpha", "seat_omega", "seat_theta")
@@ -197,3 +198,44 @@ def test_build_ssp_command_writes_the_archive(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"{NAME}.ssp"]  # nothing else
     assert cli.main(["build-ssp", "--out", str(tmp_path), "--design", "nothing"]) == 2
     assert "no design named 'nothing'" in capsys.readouterr().err
+
+
+def test_a_site_s_ground_reaches_the_plant_and_not_the_seat_in_libcosim(default_fmus, units,
+                                                                       tmp_path):
+    """A scenario on a site twice as stiff as the machine file's: in the archive the ground is
+    the scenario's set's (the plant's) and not the machine's (shared by both units), so an
+    engine that applies every binding in order and libcosim, which applies the first, both
+    run the plant on the site's ground and the seat on the file's; libcosim's plant at rest
+    (valves closed) equals the plant's Python reference on the site's ground, and its seat
+    reports the file's ground."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    plant, seat = units
+    site = load_scenario(write_site_scenario(tmp_path, 2.0))
+    system = loop_system(site, load_designs(seat), "selective_coupled", default_fmus[PLANT],
+                         default_fmus[SEAT])
+    sets = {s.name: s.values for s in system.parameter_sets}
+    assert sets[f"scenario_{site.name}"]["k_b"] == site.ground.k_b
+    assert not {"k_b", "c_b"} & set(sets["machine"])
+    archive = write_ssp(system, tmp_path / "site" / f"{NAME}.ssp")
+    with zipfile.ZipFile(archive) as opened:
+        opened.extractall(tmp_path / "site")
+    log_output_level(CosimLogLevel.ERROR)
+    execution = CosimExecution.from_ssp_file(str(tmp_path / "site" / COMPONENTS_ONLY_SSD))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    steps = 20
+    tilt, k_seen = [], []
+    p_index = execution.slave_index_from_instance_name(PLANT)
+    s_index = execution.slave_index_from_instance_name(SEAT)
+    for _ in range(steps):
+        assert execution.step(1)
+        tilt.append(observer.last_real_values(p_index, vrs(plant, ["true_q1"]))[0])
+        k_seen.append(observer.last_real_values(s_index, vrs(seat, ["k_b_est"]))[0])
+    reference = plant.simulate(np.zeros((steps, len(plant.inputs))),
+                               plant.parameter_vector(site.plant_overrides()))
+    names = [v.name for v in plant.outputs]
+    np.testing.assert_array_equal(np.array(tilt), reference[:, names.index("true_q1")])
+    assert k_seen == [site.machine.base.k_b] * steps
