@@ -16,7 +16,7 @@ truth columns of the run and from the plant linearised by ``models.plant.model.p
 * ``dump_step``: per dump event, the median of the paper-band ``tau_ex1`` over the second
   before the dump less its median over the second after it (kN·m; the largest if several);
 * ``rocking_nominal``: frequency (Hz) and damping ratio of the plant's lowest mode at rest at
-  its nominal pose, valves closed, no soil;
+  its nominal pose, valves closed, no soil, on the scenario's ground under the tracks;
 * ``rocking_loaded``: the same at the pose and payload where the operator holds the full
   bucket: the start of the longest stretch of closed valves with the payload at 99 % of its
   largest.
@@ -156,12 +156,16 @@ def full_bucket_hold(run: Run) -> int | None:
 
 def rocking_mode(run: Run, scenario: Scenario | None = None, at: int | None = None
                  ) -> tuple[float, float]:
-    """Frequency (Hz) and damping ratio of the plant's lowest mode: at its nominal pose, or
-    (``scenario`` and sample ``at`` given) at that sample's pose and payload."""
+    """Frequency (Hz) and damping ratio of the plant's lowest mode: at its nominal pose (on the
+    scenario's ground under the tracks, if ``scenario`` is given), or (``scenario`` and sample
+    ``at`` given) at that sample's pose and payload."""
     from models.plant.model import plant_model, plant_modes
 
     machine = run.machine
     p = None
+    if scenario is not None and at is None:
+        p = plant_model(machine).parameter_vector({"k_b": scenario.ground.k_b,
+                                                   "c_b": scenario.ground.c_b})
     if scenario is not None and at is not None:
         s = run.signals
         pose = {f"q_init[{j}]": float(s[f"true_q{j}"].iloc[at]) for j in range(2, machine.n + 1)}
@@ -194,7 +198,7 @@ def plant_readings(run: Run, analysed: Analysed, scenario: Scenario | None = Non
                           lambda: relief_shares(run)),
         "dump_step": ((), lambda: _largest(dump_steps(analysed.t, analysed.tau_ex1, run.events))
                       if analysed.tau_ex1 is not None else None),
-        "rocking_nominal": (("true_q1",), lambda: rocking_mode(run)),
+        "rocking_nominal": (("true_q1",), lambda: rocking_mode(run, scenario)),
         "rocking_loaded": (("true_payload", *[f"u{j}" for j in range(2, run.machine.n + 1)]),
                            lambda: _loaded_mode(run, scenario)),
     }

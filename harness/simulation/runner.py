@@ -98,7 +98,8 @@ def run_scenario(scenario: Scenario, design: Design, overrides: dict[str, Any] |
     else:
         run = run_direct(scenario, parameters)
     return run.with_meta(
-        scenario=scenario.name, scenario_file=scenario.source, duration=scenario.duration,
+        scenario=scenario.name, scenario_file=str(Path(scenario.source).resolve()),
+        duration=scenario.duration,
         **_meta(design, parameters, machine, seat.step_size, backend, started))
 
 

@@ -4,6 +4,9 @@ definition of the study's values behind the report and ``main``."""
 
 from __future__ import annotations
 
+import dataclasses
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -75,3 +78,25 @@ def test_fill_and_the_full_bucket_hold_by_hand():
     capacity = scenario.soil.density * run.machine.bucket.capacity
     assert study.fill(run, scenario) == pytest.approx(500.0 / capacity, rel=1e-12)
     assert study.full_bucket_hold(_record(np.zeros(50), np.zeros(50))) is None
+
+
+def test_the_rocking_mode_is_the_site_s_when_the_scenario_sets_its_ground(tmp_path):
+    """A scenario on a site twice as stiff as its machine file's (``[base]``): the report's
+    nominal rocking mode is the one of a machine file whose own ground is the site's (a second
+    route to the same plant), not the file's; the stiffer ground raises it."""
+    from harness.simulation.direct import run_plant
+    from tests.helpers.machines import write_site_scenario
+
+    site = load_scenario(write_site_scenario(tmp_path, 2.0))
+    machine = site.machine
+    text = Path(machine.source).read_text()
+    stiff_text = text.replace("\nk_b = 1.942e7\n", f"\nk_b = {2.0 * machine.base.k_b!r}\n")
+    stiff_text = stiff_text.replace("\nc_b = 3.71e5\n", f"\nc_b = {2.0 * machine.base.c_b!r}\n")
+    (tmp_path / "stiff.toml").write_text(stiff_text)
+    stiff_machine = load_machine(tmp_path / "stiff.toml")
+    assert stiff_machine.base.k_b == site.ground.k_b and stiff_machine.base.c_b == site.ground.c_b
+    run = run_plant(dataclasses.replace(site, duration=0.05))
+    on_site = study.rocking_mode(run, site)
+    own = study.rocking_mode(dataclasses.replace(run, machine=stiff_machine))
+    assert on_site == pytest.approx(own, rel=1e-12)
+    assert on_site[0] > study.rocking_mode(run)[0] * 1.05
