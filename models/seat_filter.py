@@ -99,6 +99,10 @@ STATUS_LIMITED = 16
 STATUS_CONDITIONING_ADJUSTED = 32
 STATUS_INTERNAL = 64
 STATUS_BEYOND_RANGE = 128
+STATUS_GROUND_SETTLING = 256
+#: The share of the soil's part handed to the IMU while the identified ground moves from which
+#: ``status`` reports it (bit 256).
+SETTLING_REPORTED = 0.01
 #: What each bit of the ``status`` output says, in bit order; the variable's description (and
 #: so the FMU's documentation and models/README.md's variable table) is made from this table.
 STATUS_BITS: tuple[tuple[int, str], ...] = (
@@ -112,6 +116,8 @@ STATUS_BITS: tuple[tuple[int, str], ...] = (
                                    " used as the stop edge)"),
     (STATUS_INTERNAL, "internal"),
     (STATUS_BEYOND_RANGE, "coupled model beyond its small-motion range"),
+    (STATUS_GROUND_SETTLING, "identified ground still moving: at least 1 % of the soil's part"
+                             " from the IMU"),
 )
 
 #: States smaller than this are flushed to zero: decaying filter states never become denormal
@@ -641,6 +647,9 @@ class Transfer:
     alpha_total: ca.SX
     beyond: ca.SX
     """The coupled model is beyond its small-motion range on this step."""
+    settling: ca.SX
+    """The coupled model hands at least :data:`SETTLING_REPORTED` of the soil's part to the
+    IMU because the identified ground moves."""
     state: dict
     """Next values of ``seat_sel``, ``seat_total``, ``coupled`` and ``beyond``."""
 
@@ -687,7 +696,8 @@ def seat_transfer(model: Decomposed, signals: Conditioned, under: Ground, S: Vec
     imu_share = 1.0 - (1.0 - share) * (1.0 - under.unsettled)
     soil = (1.0 - imu_share) * alpha_machine + imu_share * weights[0] * signals.alpha_imu
     alpha_sel = ca.if_else(coupled, alpha_rigid + soil, alpha_rigid)
-    return Transfer(alpha_sel, alpha_total, ca.logic_and(coupled, target > 0), {
+    settling = ca.logic_and(coupled, under.unsettled >= SETTLING_REPORTED)
+    return Transfer(alpha_sel, alpha_total, ca.logic_and(coupled, target > 0), settling, {
         "seat_sel": sel_next, "seat_total": total_next, "coupled": machine_next,
         "beyond": share})
 
@@ -774,7 +784,8 @@ def guarded_outputs(values: list, derived: list, checks: Safety, command: Comman
               + STATUS_STALE * checks.stale + STATUS_FADING * checks.fading
               + STATUS_LIMITED * command.limited
               + STATUS_CONDITIONING_ADJUSTED * (C["adjusted"] > 0.5)
-              + STATUS_INTERNAL * internal_bad + STATUS_BEYOND_RANGE * transfer.beyond)
+              + STATUS_INTERNAL * internal_bad + STATUS_BEYOND_RANGE * transfer.beyond
+              + STATUS_GROUND_SETTLING * transfer.settling)
     return ca.vertcat(*safe[: len(values)], status, *safe[len(values):])
 
 

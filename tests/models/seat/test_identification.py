@@ -15,6 +15,7 @@ from harness.signals import seat_input_columns
 from harness.simulation.direct import run_plant, run_seat
 from models.fmu.registry import unit_model
 from models.machine import load_machine
+from models.seat_filter import STATUS_GROUND_SETTLING
 from tests.helpers.fmu_support import build, open_slave, run_slave, vrs
 
 FS = 200.0
@@ -235,3 +236,8 @@ def test_while_the_estimate_moves_the_soil_s_part_goes_to_the_imu_in_proportion(
     got = with_it["alpha_sel"].to_numpy()
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
     assert 0.0 < np.mean(share > 0.01) < 0.1 and share.max() == 1.0
+    # status bit 256 says so wherever at least 1 % of the soil's part comes from the IMU
+    reported = (with_it["status"].to_numpy().astype(int) & STATUS_GROUND_SETTLING) > 0
+    clear = np.abs(share - 0.01) > 1e-9  # the recomputation's rounding aside
+    np.testing.assert_array_equal(reported[clear], (share >= 0.01)[clear])
+    assert not ((without["status"].to_numpy().astype(int) & STATUS_GROUND_SETTLING) > 0).any()
