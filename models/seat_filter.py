@@ -316,7 +316,7 @@ def constants_layout() -> VectorLayout:
     layout.add("bandstop", BIQUAD)
     layout.add("post", BIQUAD)
     layout.add("lag", BIQUAD)
-    layout.add("identify_band", 2 * BIQUAD)
+    layout.add("identify", identification.CONSTANTS_SIZE)
     layout.add("order")
     layout.add("latency")
     layout.add("adjusted")
@@ -355,6 +355,7 @@ def _init_function(params: tuple[Variable, ...], n: int, layout: VectorLayout) -
     order = ca.fmax(1.0, ca.fmin(order, MAX_ORDER))
     omega_c = butterworth_corner(order, pass_hz, fs, PASS_RIPPLE_DB)
     f_lag = ca.fmin(ca.fmax(P["F_lag"], 0.0), MAX_F_LAG)
+    latency = butterworth_dc_group_delay(order, omega_c) + ALIGN_DELAY * STEP_SIZE + f_lag
     lowpass = butterworth_lowpass_sections(order, omega_c, fs)
     bandstop = bandstop2(P["bandstop_low_hz"], P["bandstop_high_hz"], fs, P["bandstop"])
     post = butterworth_lowpass2(P["post_lowpass_hz"], fs)
@@ -363,10 +364,9 @@ def _init_function(params: tuple[Variable, ...], n: int, layout: VectorLayout) -
         "bandstop": bandstop,
         "post": post,
         "lag": first_order_lag(f_lag, fs),
-        "identify_band": identification.band_sections(P, fs),
+        "identify": identification.constants(P, latency, STEP_SIZE),
         "order": order,
-        "latency": butterworth_dc_group_delay(order, omega_c) + ALIGN_DELAY * STEP_SIZE
-        + f_lag,
+        "latency": latency,
         "adjusted": adjusted,
         "stable": _sections_stable(lowpass, bandstop, post),
     })
@@ -611,7 +611,7 @@ def ground(checks: Safety, signals: Conditioned, model: Decomposed, u: ca.SX, S:
         <= identification.KERN_SHARE_MAX
     estimate = identification.identify_ground(S["ground"], measured,
                                               ca.logic_and(inputs_good, on_spring), started, P,
-                                              C["identify_band"], C["latency"], h)
+                                              C["identify"], h)
     identify = P["base_identify"] > 0.5
     return Ground(ca.if_else(identify, estimate.k_b, P["k_b"]),
                   ca.if_else(identify, estimate.c_b, P["c_b"]),

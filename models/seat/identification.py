@@ -169,10 +169,6 @@ class GroundEstimate:
     state: ca.SX
 
 
-def _bounded(value, low, high):
-    return ca.fmin(ca.fmax(value, ca.fmin(low, high)), ca.fmax(low, high))
-
-
 def _band_passed(signals: list, state: ca.SX, running, band: ca.SX):
     """Each signal through the band's high-pass and low-pass biquads (``band``: the two
     sections, flat); while not ``running`` each filter rests at the signal's current value
@@ -191,33 +187,63 @@ def _band_passed(signals: list, state: ca.SX, running, band: ca.SX):
     return out, ca.vertcat(*nexts)
 
 
-def band_sections(P: VectorView, fs: float) -> ca.SX:
-    """The identification's band: the high-pass and the low-pass biquad (for ``init``)."""
-    return ca.vertcat(butterworth_highpass2(P["identify_highpass_hz"], fs),
-                      butterworth_lowpass2(P["identify_lowpass_hz"], fs))
+def constants_layout() -> VectorLayout:
+    """What the identification's step needs of its parameters alone, computed once by ``init``
+    (:func:`constants`): the band's two biquads, the forgetting factor, the bounds of ϑ, the
+    excitation's least variance, the settling time, the hand-over's rate and whether it is on."""
+    layout = VectorLayout()
+    layout.add("band", 2 * BIQUAD)
+    layout.add("forget", 1)
+    layout.add("bounds", 4)
+    layout.add("min_spread", 1)
+    layout.add("settle", 1)
+    layout.add("settle_rate", 1)
+    layout.add("settle_on", 1)
+    return layout
+
+
+CONSTANTS_SIZE = constants_layout().size
+
+
+def constants(P: VectorView, latency, h: float) -> ca.SX:
+    """The identification's constants (:func:`constants_layout`) from its parameters and the
+    conditioning's ``latency``, for ``init``."""
+    low, high = P["k_b_min"] / P["k_b"], P["k_b_max"] / P["k_b"]
+    c_low, c_high = P["c_b_min"] / P["c_b"], P["c_b_max"] / P["c_b"]
+    return constants_layout().assemble({
+        "band": ca.vertcat(butterworth_highpass2(P["identify_highpass_hz"], 1.0 / h),
+                           butterworth_lowpass2(P["identify_lowpass_hz"], 1.0 / h)),
+        "forget": 1.0 - h / P["identify_memory"],
+        "bounds": ca.vertcat(ca.fmin(low, high), ca.fmax(low, high), ca.fmin(c_low, c_high),
+                             ca.fmax(c_low, c_high)),
+        "min_spread": P["identify_min_torque"] ** 2,
+        "settle": ca.fmax(SETTLE_TIME, 3.0 * latency),
+        "settle_rate": ca.fmax(P["identify_settle_rate"], 1e-300),
+        "settle_on": P["identify_settle_rate"] > 0,
+    })
 
 
 def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: VectorView,
-                    band: ca.SX, latency, h: float) -> GroundEstimate:
+                    constant: ca.SX, h: float) -> GroundEstimate:
     """One step of the ground's identification (module docstring); ``usable`` says the inputs
     are good, the IMU's rate did not repeat and the tracks stand on their whole length;
-    ``band`` holds the band's two biquads (:func:`band_sections`)."""
+    ``constant`` holds what its parameters alone give (:func:`constants`)."""
     S = state_layout().view(state)
+    K = constants_layout().view(constant)
     theta_est, cov = S["theta"], ca.reshape(S["cov"], 2, 2)
     since_bad = ca.if_else(usable, S["since_bad"] + h, 0.0)
     k0, c0 = P["k_b"], P["c_b"]
-    forget = 1.0 - h / P["identify_memory"]
+    forget = K["forget"]
 
     y = -base.drive - base.M11 * base.alpha
     running = ca.logic_and(started, usable)
     (theta_f, omega_f, y_f), band_next = _band_passed([base.theta, base.omega, y], S["band"],
-                                                      running, band)
+                                                      running, K["band"])
     torques = ca.vertcat(k0 * theta_f, c0 * omega_f)
     now = ca.vertcat(torques, torques**2)
     moments = ca.if_else(started, S["moments"] + (h / EXCITATION_TIME) * (now - S["moments"]),
                          now)
     spread = ca.sum1(moments[2:4] - moments[0:2] ** 2)
-    settle = ca.fmax(SETTLE_TIME, 3.0 * latency)
 
     phi = torques / TORQUE_SCALE
     error = y_f / TORQUE_SCALE - ca.dot(phi, theta_est)
@@ -226,32 +252,32 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
     theta_new = theta_est + gain * error
     cov_new = (cov - gain @ P_phi.T) / forget
     cov_new = 0.5 * (cov_new + cov_new.T)
-    theta_new = ca.vertcat(
-        _bounded(theta_new[0], P["k_b_min"] / k0, P["k_b_max"] / k0),
-        _bounded(theta_new[1], P["c_b_min"] / c0, P["c_b_max"] / c0),
-    )
+    bounds = K["bounds"]
+    theta_new = ca.vertcat(ca.fmin(ca.fmax(theta_new[0], bounds[0]), bounds[1]),
+                           ca.fmin(ca.fmax(theta_new[1], bounds[2]), bounds[3]))
     candidate = ca.vertcat(theta_new, ca.vec(cov_new))
     finite = ca.mmax(ca.fabs(candidate)) <= 1e300
     learning = ca.logic_and(
-        ca.logic_and(ca.logic_and(P["base_identify"] > 0.5, started), since_bad >= settle),
-        ca.logic_and(spread >= P["identify_min_torque"] ** 2, finite),
+        ca.logic_and(ca.logic_and(P["base_identify"] > 0.5, started), since_bad >= K["settle"]),
+        ca.logic_and(spread >= K["min_spread"], finite),
     )
     kept = ca.vertcat(theta_est, S["cov"])
     learned = ca.if_else(learning, candidate, kept)
     settling, unsettled = unsettled_share(S["settling"], theta_est[0], learned[0],
-                                          P["identify_settle_rate"], h)
+                                          K["settle_rate"], K["settle_on"], h)
     return GroundEstimate(
         k_b=learned[0] * k0, c_b=learned[1] * c0, unsettled=unsettled,
         state=ca.vertcat(learned, since_bad, settling, moments, band_next),
     )
 
 
-def unsettled_share(settling, k_before, k_after, settle_rate, h: float):
+def unsettled_share(settling, k_before, k_after, settle_rate, settle_on, h: float):
     """The estimate's rate of change ``ρ = |Δ ln k_b| / h`` smoothed over
     :data:`SETTLING_TIME` (first order) and the share ``min(1, ρ / identify_settle_rate)`` of
     the soil's part that the coupled model hands to the IMU while the ground in use moves that
-    fast (0 when ``identify_settle_rate`` is 0); returns ``(ρ, share)``."""
-    change = ca.fabs(ca.log(ca.fmax(k_after, 1e-300)) - ca.log(ca.fmax(k_before, 1e-300))) / h
+    fast (0 unless ``settle_on``); returns ``(ρ, share)``. The estimates are positive (their
+    lower bound is)."""
+    change = ca.fabs(ca.log(k_after) - ca.log(k_before)) / h
     rate = settling + (h / SETTLING_TIME) * (change - settling)
-    share = ca.if_else(settle_rate > 0, ca.fmin(1.0, rate / ca.fmax(settle_rate, 1e-300)), 0.0)
+    share = ca.if_else(settle_on, ca.fmin(1.0, rate / settle_rate), 0.0)
     return rate, share
