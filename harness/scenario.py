@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -49,8 +49,6 @@ WHY_MAX_DURATION = ("a run keeps every 5 ms sample of its signals in memory (abo
 
 _TOP_KEYS = {"description", "machine", "duration", "seed", "soil", "noise", "base", "driver",
              "start", "repeat", "timeline", "acceptance"}
-#: The site's ground under the tracks (plant parameters of the machine file's ``[base]``).
-BASE_FIELDS = ("k_b", "c_b")
 _DRIVER_KEYS = {"gain", "max_accel", "deadband"}
 _START_KEYS = {"q", "q_deg", "payload"}
 _REPEAT_KEYS = {"period", "count"}
@@ -68,6 +66,10 @@ class SiteGround:
 
     k_b: float
     c_b: float
+
+
+#: The fields of a scenario's ``[base]``: plant parameters of the machine file's ``[base]``.
+BASE_FIELDS = tuple(f.name for f in fields(SiteGround))
 
 
 @dataclass(frozen=True)
@@ -131,7 +133,7 @@ class Scenario:
         """The plant's parameters (FMU names) this scenario sets: soil, noise, the ground under
         the tracks, seed, start."""
         out = {f"soil_{f.name}": getattr(self.soil, f.name) for f in fields(Soil)}
-        out |= {"k_b": self.ground.k_b, "c_b": self.ground.c_b}
+        out |= asdict(self.ground)
         out |= {NOISE_FIELDS[key][0]: getattr(self.noise, key) for key in NOISE_FIELDS}
         out["seed"] = float(self.seed)
         for j, value in enumerate(self.start_q, start=2):

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -163,14 +163,14 @@ def rocking_mode(run: Run, scenario: Scenario | None = None, at: int | None = No
 
     machine = run.machine
     p = None
-    if scenario is not None and at is None:
-        p = plant_model(machine).parameter_vector({"k_b": scenario.ground.k_b,
-                                                   "c_b": scenario.ground.c_b})
-    if scenario is not None and at is not None:
-        s = run.signals
-        pose = {f"q_init[{j}]": float(s[f"true_q{j}"].iloc[at]) for j in range(2, machine.n + 1)}
-        p = plant_model(machine).parameter_vector(
-            scenario.plant_overrides() | pose | {"payload_init": float(s["true_payload"].iloc[at])})
+    if scenario is not None:
+        values = asdict(scenario.ground)
+        if at is not None:
+            s = run.signals
+            values = scenario.plant_overrides() | {
+                f"q_init[{j}]": float(s[f"true_q{j}"].iloc[at]) for j in range(2, machine.n + 1)
+            } | {"payload_init": float(s["true_payload"].iloc[at])}
+        p = plant_model(machine).parameter_vector(values)
     mode = min(plant_modes(machine, p), key=lambda m: m.frequency_hz)
     return mode.frequency_hz, mode.damping_ratio
 
