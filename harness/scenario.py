@@ -58,8 +58,6 @@ _POSITIVE_SOIL = {"density", "cut_speed", "bearing"}
 _SIGNED_NOISE = {"imu_bias", "force_bias_x", "force_bias_y"}
 
 
-
-
 @dataclass(frozen=True)
 class SiteGround:
     """The ground under the tracks where the scenario plays (the plant's ``k_b``, ``c_b``)."""
