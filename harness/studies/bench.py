@@ -9,8 +9,11 @@ mistaken for a selection; a design that wants its own smoothing says so with its
 parameters. :func:`case_row` runs one case (co-simulation + scores) and returns one flat row;
 :func:`run_sweep` runs many on a local process pool or a Dask cluster, writes each finished
 case atomically to ``OUT/cases/<key>.json`` (its row) and ``OUT/cases/<key>.parquet`` (the
-seat command and the soil truth, for the report's figures) and skips cases already finished
-there, so an interrupted sweep resumes where it stopped (``executor="inline"`` runs the cases
+seat command and the soil truth, for the report's figures) with the digest of what the case
+ran from (:func:`case_inputs_digest`: the scenario as varied, its machine included, the
+design's table and the code), and skips the cases already finished there from the same
+inputs, so an interrupted sweep resumes where it stopped and a case whose design, scenario,
+machine or code changed since is run again (``executor="inline"`` runs the cases
 one after the other in the calling process, for debugging and small sweeps). A case that
 raises is recorded with
 ``status = "failed"`` and its error; a case that kills its worker process is retried alone
@@ -32,6 +35,7 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +51,7 @@ from harness.scores.metrics import SOIL_TRUTH, score_run
 from harness.signals import write_table
 from harness.simulation.runner import run_scenario
 from models.conditioning.sizing import BENCH_CONDITIONING
+from models.fmu.build import FMU_SRC
 from models.fmu.registry import unit_model
 from models.fmu.step_model import StepModel
 from models.plant.sensors import NOISE_FIELDS
@@ -266,6 +271,53 @@ def _write_json(path: Path, data: dict) -> None:
     write_atomic(path, json.dumps(data, default=float).encode())
 
 
+#: The row's column holding :func:`case_inputs_digest`.
+INPUTS_DIGEST = "inputs_digest"
+#: The packages and C sources whose code a case's result depends on.
+_CODE_ROOTS = (Path(__file__).resolve().parents[1], Path(__file__).resolve().parents[2] / "models",
+               FMU_SRC)
+
+
+@cache
+def code_digest() -> str:
+    """A digest of every source file a case runs (the harness, the models, the FMU layer)."""
+    digest = hashlib.sha256()
+    for root in _CODE_ROOTS:
+        for path in sorted(root.rglob("*")):
+            if path.suffix in (".py", ".c", ".h", ".toml") and path.is_file():
+                digest.update(str(path.relative_to(root.parent)).encode() + b"\0")
+                digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _design_tables(designs_file: str | Path) -> dict:
+    try:
+        tables = read_toml(designs_file, SweepError, "designs").get("designs", {})
+    except SweepError:
+        return {}
+    return tables if isinstance(tables, dict) else {}
+
+
+def _scenario_text(scenario: str, variation: Variation) -> str:
+    try:
+        return repr(varied_scenario(scenario, variation))
+    except (UserError, OSError) as exc:
+        return f"error: {exc}"
+
+
+def case_inputs_digest(case: Case, designs_file: str | Path = DEFAULT_DESIGNS,
+                       tables: dict | None = None) -> str:
+    """A digest of everything a case's result depends on: the case, the scenario as varied
+    (its machine's values included), the design's table in ``designs_file`` (``tables``: that
+    file's ``designs`` table, read once by the caller) and :func:`code_digest`. A scenario or
+    design that cannot be read digests to its error, so the case is run and fails."""
+    tables = _design_tables(designs_file) if tables is None else tables
+    text = json.dumps([case.key, _scenario_text(case.scenario, case.variation),
+                       tables.get(case.design), code_digest()],
+                      sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def finished_rows(out_dir: Path) -> dict[str, dict]:
     """Rows of the cases already finished in ``out_dir`` (status ok), by key."""
     rows = {}
@@ -370,11 +422,15 @@ def run_sweep(
     """Run every case not yet finished in ``out_dir`` and return the whole table (all cases)."""
     out_dir = Path(out_dir)
     done = finished_rows(out_dir)
-    todo = [case for case in dict.fromkeys(cases) if case.key not in done]
+    tables = _design_tables(designs_file)
+    digests = {case.key: case_inputs_digest(case, designs_file, tables) for case in cases}
+    todo = [case for case in dict.fromkeys(cases)
+            if done.get(case.key, {}).get(INPUTS_DIGEST) != digests[case.key]]
     total, count = len(todo), 0
 
     def record(row: dict) -> None:
         nonlocal count
+        row[INPUTS_DIGEST] = digests[row["key"]]
         traces = row.pop(TRACES, None)
         if traces is not None:
             write_table(traces, traces_path(out_dir, row["key"]))

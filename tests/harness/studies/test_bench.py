@@ -328,6 +328,42 @@ def test_sweep_table_failures_and_resume(tmp_path, marks):
     assert set(summary["design"]) == {"naive", "selective_ext", "crashes"}
 
 
+def _ran(marks) -> set[str]:
+    """The case keys run since the last call (their marks then removed)."""
+    keys = {p.name.split("-")[0] for p in marks.iterdir()}
+    for p in marks.iterdir():
+        p.unlink()
+    return keys
+
+
+def test_a_rerun_recomputes_exactly_the_cases_whose_inputs_changed(tmp_path, marks):
+    """A finished case is reused only when its design's table, its scenario (and machine)
+    and the code are what it ran from: an edited design or scenario runs again."""
+    scenario = tmp_path / "impact.toml"
+    text = scenario_path(SCENARIO).read_text()
+    assert "\nduration = 10.0\n" in text and "\nseed = " in text
+    scenario.write_text(text.replace("\nduration = 10.0\n", "\nduration = 7.0\n"))
+    designs = tmp_path / "designs.toml"
+    naive = '[designs.naive]\nsource_mode = 1\ncond_pass_hz = 20.0\ncond_stop_hz = 40.0\n'
+    designs.write_text(naive + '[designs.selective_ext]\nw_ext = 1.0\n')
+    cases = [Case(str(scenario), d) for d in ("naive", "selective_ext")]
+    out = tmp_path / "bench"
+    first = run_sweep(cases, out, designs, workers=1, worker=counting_worker).set_index("design")
+    assert _ran(marks) == {c.key for c in cases}
+    run_sweep(cases, out, designs, workers=1, worker=counting_worker)
+    assert _ran(marks) == set()
+    designs.write_text(naive + '[designs.selective_ext]\nw_ext = 1.0\nseat_scale = 0.5\n')
+    scaled = run_sweep(cases, out, designs, workers=1, worker=counting_worker).set_index("design")
+    assert _ran(marks) == {cases[1].key}
+    we_rms = LOAD_SCORES[1]
+    assert scaled.loc["selective_ext", we_rms] == pytest.approx(
+        0.5 * first.loc["selective_ext", we_rms], rel=1e-9)
+    assert scaled.loc["naive", we_rms] == first.loc["naive", we_rms]
+    scenario.write_text(scenario.read_text().replace("\nseed = ", "\nseed = 1", 1))
+    run_sweep(cases, out, designs, workers=1, worker=counting_worker)
+    assert _ran(marks) == {c.key for c in cases}
+
+
 def test_dask_gives_the_process_pool_table(tmp_path):
     distributed = pytest.importorskip("distributed")
     cases = [Case(SCENARIO, d) for d in ("naive", "selective_ext")]
