@@ -22,6 +22,9 @@ What is claimed, with the measured figures (models/README.md §4.5):
 - on fine_grading on the 6 t machine the shortfall is the force sensor, not the model: with
   the scenario's 250 N force noise the coupled path keeps r = 0.59, with a noise-free force
   estimate 0.994;
+- ``selective_coupled_scaled`` (0.40 of the soft design's size) loads less than the study's
+  design even where the soil moves the machine most against what that design sees
+  (sand_fast_cycle on the 20 t machine, where its scale was chosen), and on paper_cycle;
 - what fine grading asks of the force estimate, on every machine: with its noise at 8 % of the
   grading force (r.m.s. over the contact) the soft design keeps r >= 0.9 (measured 0.924–0.952
   over three machines and three noise seeds), at 20 % it does not (0.74–0.81).
@@ -39,7 +42,7 @@ from harness.scenario import load_scenario, scenario_path
 from harness.scores.iso2631 import rms, weighted
 from harness.signals import seat_input_columns
 from harness.simulation.direct import run_plant, run_seat
-from harness.studies.bench import TRACES, Case, safe_case_row, varied_scenario
+from harness.studies.bench import LOAD_SCORES, TRACES, Case, safe_case_row, varied_scenario
 from models.fmu.registry import unit_model
 from tests.helpers.feel_reference import band_amplitude_sum, brute_feel
 from tests.helpers.machines import scaled_machine_text, write_site_scenario
@@ -93,11 +96,11 @@ def test_fine_grading_on_the_small_machine_is_limited_by_the_force_sensor(folder
 
 
 def test_scaled_coupled_design_keeps_more_feel_than_the_studys_with_less_load():
-    """paper_cycle: ``selective_coupled_scaled`` (0.55 of the soft design) correlates better
+    """paper_cycle: ``selective_coupled_scaled`` (0.40 of the soft design) correlates better
     with the soil's motion than the study's design, carries more of its size, and its command
     is smaller both ISO-weighted and in the 4–5 Hz band (measured: r 0.958 against 0.413, gain
-    0.47 against 0.29, We r.m.s. 0.98 and 4–5 Hz amplitude 0.64 of the study's design's; the
-    benchmark's mean load 0.42 against 0.53)."""
+    0.34 against 0.29, We r.m.s. 0.71 and 4–5 Hz amplitude 0.46 of the study's design's; the
+    benchmark's mean load 0.31 against 0.53)."""
     scenario = str(scenario_path("paper_cycle"))
     scaled = _traces(scenario, "selective_coupled_scaled")
     study = _traces(scenario, "selective_ext")
@@ -113,6 +116,38 @@ def test_scaled_coupled_design_keeps_more_feel_than_the_studys_with_less_load():
                   / band_amplitude_sum(study["seat_alpha"], fs))
     assert weighted_ratio < 1.0
     assert band_ratio < 0.8
+
+
+def test_scaled_design_loads_less_than_the_studys_where_the_soil_moves_most(folder):
+    """sand_fast_cycle on the 20 t machine, where the soil's own motion carries 1.9 times
+    naive's load and the study's design has the least of it (gain 0.17): the scale of
+    ``selective_coupled_scaled`` was chosen here (it binds at 0.43), and its command is still
+    the smaller one by the mean of the benchmark's five load scores and by an ISO-weighted
+    r.m.s. recomputed from the traces (measured: mean load relative to naive 0.78 against
+    0.83, We r.m.s. 0.89 of the study's design's; its 4–5 Hz content alone is twice the
+    study's, whose 2.5 Hz mode leaves that band nearly empty here), with twice the study's
+    correlation (0.956 against 0.442) and more of the soil's motion's size (0.30 against
+    0.17)."""
+    scenario = _scenario(folder, "sand_fast_cycle", "big20")
+    rows = {design: safe_case_row(Case(scenario, design, (), "direct", CONDITIONING),
+                                  DEFAULT_DESIGNS)
+            for design in ("naive", "selective_ext", "selective_coupled_scaled")}
+    assert all(row["status"] == "ok" for row in rows.values())
+
+    def load(design: str) -> float:
+        return float(np.mean([rows[design][k] / rows["naive"][k] for k in LOAD_SCORES]))
+
+    assert load("selective_coupled_scaled") < load("selective_ext")
+    traces = {d: {c: r[TRACES][c].to_numpy() for c in r[TRACES].columns}
+              for d, r in rows.items()}
+    scaled, study = traces["selective_coupled_scaled"], traces["selective_ext"]
+    t, truth = scaled["t"], scaled["true_ddq1_soil"]
+    fs = 1.0 / (t[1] - t[0])
+    assert rms(weighted(scaled["seat_alpha"], fs)) < rms(weighted(study["seat_alpha"], fs))
+    feel_scaled = brute_feel(scaled["seat_alpha"], truth, t)
+    feel_study = brute_feel(study["seat_alpha"], truth, t)
+    assert feel_scaled.correlation >= 0.9 >= 2.0 * feel_study.correlation
+    assert feel_scaled.gain > feel_study.gain
 
 
 @pytest.mark.parametrize("machine", ["sk135sr5", *sorted(MACHINES)])
