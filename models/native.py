@@ -16,18 +16,22 @@ compiler the interpreted function is used instead: the same numbers, only slower
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import hashlib
 import os
 import shutil
 import subprocess
 import tempfile
+import time
 from concurrent.futures import ThreadPoolExecutor
 from functools import cache
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
+
+from models.errors import UserError
 
 #: Samples per call of the generated batch function.
 CHUNK = 256
@@ -40,6 +44,63 @@ def cache_dir() -> Path:
         return Path(root)
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "salient-seat"
+
+
+#: Days a cache entry (a compiled library, an FMU's folder) is kept unused before the next
+#: build removes it; ``$SALIENT_SEAT_CACHE_DAYS`` sets another number (0: keep everything).
+CACHE_KEEP_DAYS = 30.0
+
+
+def cache_keep_days() -> float:
+    """:data:`CACHE_KEEP_DAYS`, or ``$SALIENT_SEAT_CACHE_DAYS`` when set."""
+    text = os.environ.get("SALIENT_SEAT_CACHE_DAYS", "").strip()
+    if not text:
+        return CACHE_KEEP_DAYS
+    try:
+        days = float(text)
+    except ValueError:
+        days = -1.0
+    if not days >= 0.0:
+        raise UserError(f"SALIENT_SEAT_CACHE_DAYS: expected a number of days >= 0 (0 keeps"
+                        f" every cache entry), got {text!r}")
+    return days
+
+
+def mark_used(entry: Path) -> None:
+    """Record that a cache entry (a file, or an FMU's folder) was used now: its modification
+    time, which :func:`prune_cache` goes by."""
+    with contextlib.suppress(OSError):
+        os.utime(entry)
+
+
+def _cache_entries(root: Path) -> list[Path]:
+    libraries = [p for p in root.glob("*.so") if p.is_file()]
+    fmus = root / "fmus"
+    folders = [p for p in fmus.iterdir() if p.is_dir()] if fmus.is_dir() else []
+    return libraries + folders
+
+
+def prune_cache(now: float | None = None) -> list[Path]:
+    """Remove the compiled libraries and FMU folders of the cache not used for
+    :func:`cache_keep_days` (what a changed machine or source left behind); returns them. An
+    entry another process removes first, or cannot be removed, is left."""
+    days = cache_keep_days()
+    if days == 0.0:
+        return []
+    limit = (time.time() if now is None else now) - days * 86400.0
+    removed = []
+    for entry in _cache_entries(cache_dir()):
+        try:
+            if entry.stat().st_mtime >= limit:
+                continue
+            if entry.is_dir():
+                shutil.rmtree(entry)
+            else:
+                entry.unlink()
+        except OSError:
+            continue
+        removed.append(entry)
+    return removed
 
 
 def c_compiler() -> str | None:
@@ -67,7 +128,9 @@ def shared_library(function: ca.Function) -> Path:
     source = generated_source(function)
     digest = hashlib.sha256(source.encode()).hexdigest()[:20]
     target = cache_dir() / f"{function.name()}-{digest}.so"
-    if not target.exists():
+    if target.exists():
+        mark_used(target)
+    else:
         target.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
             c_file = Path(tmp) / f"{function.name()}.c"
@@ -79,6 +142,7 @@ def shared_library(function: ca.Function) -> Path:
                 capture_output=True,
             )
             os.replace(lib, target)
+        prune_cache()
     return target
 
 

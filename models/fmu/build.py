@@ -74,7 +74,7 @@ from models.fmu.terminals import (
     icon_png,
     terminals_xml,
 )
-from models.native import c_compiler, cache_dir
+from models.native import c_compiler, cache_dir, mark_used, prune_cache
 
 #: The generic, hand-written FMI layer.
 FMU_SRC = Path(__file__).resolve().parents[2] / "fmu_src"
@@ -663,12 +663,15 @@ def ensure_fmu(model: StepModel, fmi_version: int = 2, force: bool = False) -> P
     folder = fmu_cache_dir() / plan.guid.strip("{}")
     target = folder / fmu_filename(model.identifier, fmi_version)
     if not force and fmu_guid(target) == plan.guid:
+        mark_used(folder)
         return target
     _check_platform()
     with _locked(folder / ".lock"):
         if force or fmu_guid(target) != plan.guid:
             with tempfile.TemporaryDirectory(prefix=".build-", dir=folder) as work:
                 _build(model, plan, kind, Path(work) / "fmu", target)
+    mark_used(folder)
+    prune_cache()
     return target
 
 

@@ -6,12 +6,15 @@ cycle, and the documented fmpy call returns the whole input."""
 from __future__ import annotations
 
 import dataclasses
+import os
+import time
 
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 
 from harness.cli import main
+from models.errors import UserError
 from models.fmu.build import ensure_fmu, fmu_cache_dir, fmu_files, fmu_guid
 from models.fmu.registry import unit_model
 from models.fmu.step_model import DEFAULT_STOP_TIME
@@ -45,6 +48,42 @@ def test_ensure_fmu_builds_once_into_a_folder_named_by_its_guid(private_cache, f
     assert beside.parent != path.parent and path.exists() and beside.exists()
     assert sorted(p.name for p in path.parent.iterdir()) == [".lock", path.name]
     assert list((private_cache.parent / "work").iterdir()) == []  # no dist/, no build/
+
+
+def _age(path, days: float) -> None:
+    stamp = time.time() - days * 86400.0
+    os.utime(path, (stamp, stamp))
+
+
+def test_a_build_removes_what_was_not_used_for_the_keep_days(private_cache, monkeypatch):
+    """What a changed machine or source left in the cache goes when a build writes a new
+    entry: compiled libraries and FMU folders unused for 30 days; a cached FMU that is used
+    again is kept however old its build, and nothing else in the cache is touched."""
+    toy = toy_model()
+    used = ensure_fmu(toy).parent
+    stale_fmu = fmu_cache_dir() / "0000-stale"
+    stale_fmu.mkdir()
+    (stale_fmu / "Toy.fmu").write_bytes(b"old")
+    stale_library, recent_library = private_cache / "step-old.so", private_cache / "step-new.so"
+    other = private_cache / "wine-prefix"
+    other.mkdir()
+    for path in (stale_library, recent_library):
+        path.write_bytes(b"")
+    for path, days in ((stale_fmu, 31), (stale_library, 31), (recent_library, 29),
+                       (other, 400), (used, 31)):
+        _age(path, days)
+    assert ensure_fmu(toy).parent == used
+    assert used.stat().st_mtime > time.time() - 60  # the use marked it
+    monkeypatch.setenv("SALIENT_SEAT_CACHE_DAYS", "0")
+    ensure_fmu(toy_model("ToyKeep"))
+    assert stale_fmu.exists() and stale_library.exists()
+    monkeypatch.delenv("SALIENT_SEAT_CACHE_DAYS")
+    ensure_fmu(toy_model("ToyOther"))
+    assert not stale_fmu.exists() and not stale_library.exists()
+    assert used.exists() and recent_library.exists() and other.exists()
+    monkeypatch.setenv("SALIENT_SEAT_CACHE_DAYS", "a month")
+    with pytest.raises(UserError, match="SALIENT_SEAT_CACHE_DAYS: expected a number of days"):
+        ensure_fmu(toy_model("ToyThird"))
 
 
 def test_build_fmu_writes_dist_with_what_it_is_asked_for(tmp_path, monkeypatch, capsys):
