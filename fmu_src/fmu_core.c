@@ -4,9 +4,9 @@
  * - exitInitializationMode checks the ordered parameter pairs, then evaluates (x, c) = init(p)
  *   and y = step(x, u, p, c).y without advancing x: the outputs at the start time.
  * - The internal steps lie on the grid startTime + k step_size. doStep(t, h) takes any
- *   0 < h <= MODEL_MAX_STEP_SIZE; t must meet the end of the previous step (MODEL_TIME_TOLERANCE
+ *   0 <= h <= MODEL_MAX_STEP_SIZE; t must meet the end of the previous step (MODEL_TIME_TOLERANCE
  *   of |t| plus MODEL_GRID_TOLERANCE of a step), and t + h must not pass a defined stop time
- *   (MODEL_GRID_TOLERANCE of it). It runs step(x, u, p, c) once for every grid
+ *   by more than that tolerance at it. It runs step(x, u, p, c) once for every grid
  *   time in (t, t + h] (MODEL_GRID_TOLERANCE of a step, plus the rounding of t) with the
  *   inputs held; afterwards y is the y of the last call, i.e. after the k-th internal step
  *   y_k = step(x_k, u_k).y, held until the next internal step. Outputs at a communication point
@@ -501,11 +501,6 @@ static double time_tolerance(double t) {
     return MODEL_GRID_TOLERANCE * MODEL_STEP_SIZE + MODEL_TIME_TOLERANCE * fabs(t);
 }
 
-/* How far past a defined stop time a step may end (a master's rounding of its last point). */
-static double stop_tolerance(double stop) {
-    return MODEL_GRID_TOLERANCE * (fabs(stop) + MODEL_STEP_SIZE);
-}
-
 /* The number of grid points startTime + k step_size (k >= 1) at or before t: within
  * MODEL_GRID_TOLERANCE of a step, plus four ulps of t (the rounding of the master's time). */
 static double grid_points_until(const fmu_state *s, double t) {
@@ -535,7 +530,7 @@ fmu_status fmu_do_step(fmu_instance *m, double t, double h) {
                          h, MODEL_MAX_STEP_SIZE, MODEL_MAX_STEP_SIZE / MODEL_STEP_SIZE);
     }
     end = t + h;
-    if (s->stop_defined && end > s->stop_time + stop_tolerance(s->stop_time)) {
+    if (s->stop_defined && end > s->stop_time + time_tolerance(s->stop_time)) {
         return fmu_error(m, "the step would end at %.17g s, past stopTime = %.17g s", end,
                          s->stop_time);
     }
@@ -561,7 +556,7 @@ fmu_status fmu_do_step(fmu_instance *m, double t, double h) {
 static const fmu_variable *lookup(const fmu_instance *m, fmu_type type, unsigned vr) {
     const fmu_variable *v;
     if (vr >= MODEL_N_VARIABLES) {
-        fmu_error(m, "unknown value reference %u", vr);
+        fmu_foreign_type(m, vr, type_names[type]);
         return NULL;
     }
     v = &model_variables[vr];
@@ -574,6 +569,12 @@ static const fmu_variable *lookup(const fmu_instance *m, fmu_type type, unsigned
 }
 
 fmu_status fmu_foreign_type(const fmu_instance *m, unsigned vr, const char *type_name) {
+#if FMI_VERSION == 3
+    if (vr == MODEL_VR_TIME) { /* FMI 3.0's independent variable, after the table */
+        return fmu_error(m, "'time' (value reference %u) is of type %s, not %s", vr,
+                         type_names[FMU_REAL], type_name);
+    }
+#endif
     if (vr >= MODEL_N_VARIABLES) return fmu_error(m, "unknown value reference %u", vr);
     return fmu_error(m, "'%s' (value reference %u) is of type %s, not %s",
                      model_variables[vr].name, vr, type_names[model_variables[vr].type],
@@ -823,7 +824,10 @@ static fmu_status check_restored(const fmu_instance *m, const fmu_state *s) {
     if (!isfinite(s->start_time) || !isfinite(s->end_time) ||
         (s->stop_defined && !(s->stop_time >= s->start_time)) ||
         !(s->end_time >= s->start_time - time_tolerance(s->start_time)) ||
-        (s->mode != FMU_ERROR_MODE && (double)s->steps != grid_points_until(s, s->end_time))) {
+        (s->mode != FMU_ERROR_MODE &&
+         ((double)s->steps < grid_points_until(s, s->end_time) ||
+          (double)s->steps >
+              grid_points_until(s, s->end_time + time_tolerance(s->end_time))))) {
         return fmu_error(m,
                          "%sinconsistent time: start %.17g s, stop %.17g s (defined: %d), end "
                          "of the last step %.17g s, %llu internal steps",

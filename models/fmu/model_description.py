@@ -9,7 +9,7 @@ parameters, then inputs, then outputs). What the FMU does at run time, stated he
   input set at that point: ``<Outputs>`` lists no dependencies. At the start time they come from
   the step function evaluated on ``x0`` with the initial inputs: ``<InitialUnknowns>`` list the
   inputs and parameters they depend on, from CasADi's Jacobian sparsity;
-- any communication step ``0 < h <=`` :data:`MAX_COMMUNICATION_STEP` is taken: the internal steps
+- any communication step ``0 <= h <=`` :data:`MAX_COMMUNICATION_STEP` is taken: the internal steps
   lie on the grid ``startTime + k·step_size`` and ``doStep(t, h)`` runs those in ``(t, t + h]``
   (:data:`GRID_TOLERANCE`); said in the description, in a vendor annotation (2.0) and by
   ``CoSimulation/@fixedInternalStepSize`` (3.0).
@@ -382,9 +382,9 @@ def _description_text(model: StepModel, fmi_version: int) -> str:
     return (
         f"{model.description} Co-simulation with internal steps of {step_text} s on the grid"
         f" startTime + k*{step_text} s: a communication step (t, t + h] of any size"
-        f" 0 < h <= {MAX_COMMUNICATION_STEP:g} s runs the internal steps whose grid time lies"
-        " in it, with the inputs held; the outputs are those of the last internal step, held"
-        " until the next one."
+        f" 0 <= h <= {MAX_COMMUNICATION_STEP:g} s runs the internal steps whose grid time lies"
+        " in it (none for h = 0), with the inputs held; the outputs are those of the last"
+        " internal step, held until the next one."
     )
 
 

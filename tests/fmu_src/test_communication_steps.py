@@ -197,19 +197,44 @@ def test_a_point_that_misses_the_end_of_the_previous_step_is_refused(master, ver
 # Stop time, largest step, early return
 
 
+@pytest.mark.parametrize("start", [0.0, 1.7e9])
 @pytest.mark.parametrize("version", [2, 3])
 @pytest.mark.parametrize("name", UNITS)
-def test_a_step_past_the_stop_time_is_an_error(master, name, version):
+def test_a_step_past_the_stop_time_is_an_error(master, name, version, start):
+    """At any start time (1.7e9 s: a master on Unix time) the stop time is kept to the time
+    tolerance, 1e-14 of it (17 µs there), not a share of the time itself (1.7 s there once)."""
     unit = master(name, version)
-    unit.initialize(stop_time=0.02)
-    t = 0.0
-    for _ in range(4):  # t += h lands on 0.02 within its rounding: allowed
+    unit.initialize(start_time=start, stop_time=start + 0.02)
+    t = start
+    for _ in range(4):  # t += h lands on the stop time within its rounding: allowed
         unit.do_step(t, H)
         t += H
     before = unit.outputs()
-    unit.refused(unit.do_step, t, H, match="past stopTime = 0.02")
+    unit.refused(unit.do_step, t, H, match="past stopTime")
     np.testing.assert_array_equal(unit.outputs(), before)
-    unit.refused(unit.do_step, t, 1e-6, match="past stopTime")
+    unit.refused(unit.do_step, t, 1e-6 + 1e-14 * start, match="past stopTime")
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_a_state_saved_after_a_point_met_from_below_restores(master, version):
+    """A master may meet the end of the previous step from just below it (within the
+    tolerance) with a zero-length step; the state the FMU then saves is one it restores from
+    its serialized bytes, and the run goes on from it as it would have without the restore."""
+    units = [master("SalientSeat", version) for _ in range(2)]
+    back = 1000.0 + H - 1e-11
+    for unit in units:
+        unit.initialize(start_time=1000.0)
+        unit.do_step(1000.0, H)
+        unit.do_step(back, 0.0)
+    restored = units[1].fmu
+    blob = restored.serializeFMUState(restored.getFMUState())
+    restored.setFMUState(restored.deserializeFMUState(blob))
+    t = back
+    for _ in range(3):
+        for unit in units:
+            unit.do_step(t, H)
+        t += H
+    np.testing.assert_array_equal(units[1].outputs(), units[0].outputs())
 
 
 @pytest.mark.parametrize("version", [2, 3])
@@ -278,3 +303,17 @@ def test_inputs_frozen_across_long_steps_are_stale_at_the_second_point(master, m
         unit.do_step(i * LONG, LONG)
         stale.append(bool(int(unit.outputs()[status_at]) & STATUS_STALE))
     assert stale == [False, True, True, True]
+
+
+@pytest.mark.parametrize("name", UNITS)
+def test_fmi3_time_is_read_as_float64_and_named_in_any_other_call(master, name):
+    """FMI 3.0's ``time`` (the value reference after the table) is the end of the last step;
+    read with another type, or set, the error names it as the variable it is."""
+    unit = master(name, 3)
+    unit.initialize(start_time=2.5)
+    unit.do_step(2.5, 0.0123)
+    vr = len(unit.model.variables)
+    assert unit.fmu.getFloat64([vr]) == [2.5 + 0.0123]
+    for call in (unit.fmu.getInt32, unit.fmu.getBoolean, unit.fmu.getInt64):
+        unit.refused(call, [vr], match=f"'time' (value reference {vr}) is of type Float64, not")
+    unit.refused(unit.fmu.setFloat64, [vr], [1.0], match="is the independent variable and cannot")

@@ -86,7 +86,7 @@ def test_model_description_states_the_table(toy, toy_fmu):
         assert cosim.get(flag) == "true"
     assert cosim.get("modelIdentifier") == toy.identifier
     assert float(root.find("DefaultExperiment").get("stepSize")) == toy.step_size
-    assert "any size 0 < h <= 3600 s" in root.get("description")
+    assert "any size 0 <= h <= 3600 s" in root.get("description")
     step = root.find("VendorAnnotations/Tool/InternalStep")
     assert float(step.get("size")) == toy.step_size
     assert float(step.get("maxCommunicationStep")) == MAX_COMMUNICATION_STEP
