@@ -30,7 +30,7 @@ from typing import Any
 from harness.errors import ScenarioError
 from models.machine import MACHINES_DIR, Machine, MachineFileError, load_machine
 from models.plant.sensors import NOISE_FIELDS, SensorNoise
-from models.plant.soil import SOIL_FIELDS, Soil
+from models.plant.soil import SIGNED_SOIL_FIELDS, SOIL_FIELDS, Soil
 from models.toml_checker import FieldChecker, read_toml
 
 SCENARIOS_DIR = Path(__file__).resolve().parent.parent / "scenarios"
@@ -237,7 +237,7 @@ def scenario_from_dict(data: dict[str, Any], source: str, folder: Path,
     soil = Soil(**{
         key: check.number(soil_table, key, "soil", getattr(Soil(), key),
                           positive=key in _POSITIVE_SOIL,
-                          non_negative=key not in {"ground_y", "ground_slope"})
+                          non_negative=key not in SIGNED_SOIL_FIELDS)
         for key in SOIL_FIELDS
     })
     noise_table = check.table(data, "noise", _NOISE_KEYS, "noise")

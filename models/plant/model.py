@@ -24,7 +24,8 @@ as nothing): the counterfactual twin of models/README.md §6, which the harness 
 every plant run from the same initial state, fed the run's valve commands.
 
 A non-finite input is replaced by the last good one (``status`` 1 on that step), so one NaN
-never reaches the state.
+never reaches the state; a step whose integration leaves the finite range (parameters whose
+dynamics the fixed sub-step cannot resolve) keeps the state it started from (``status`` 2).
 
 Integration: classical RK4 with a fixed internal sub-step ``h = step_size / substeps``
 (default 0.5 ms, ten sub-steps per 5 ms step) with the operator's command held over the step.
@@ -64,7 +65,7 @@ from models.plant.hydraulics import (
     valve_rate,
 )
 from models.plant.sensors import NOISE_FIELDS, SensorNoise, gaussians, seed_state
-from models.plant.soil import SOIL_FIELDS, Soil, tip_soil
+from models.plant.soil import SIGNED_SOIL_FIELDS, SOIL_FIELDS, Soil, tip_soil
 from models.plant.tracks import linear_moment_for, track_moment
 from models.sampling import STEP_SIZE
 from models.seat_filter import FINITE_LIMIT
@@ -82,6 +83,9 @@ DEFAULT_DUMP_RATE = 12.0
 EQUILIBRIUM_ITERATIONS = 8
 #: ``status``: a non-finite input was replaced by the last good one on this step.
 STATUS_INPUT_HELD = 1
+#: ``status``: the integration left the finite range (parameters whose dynamics the fixed
+#: sub-step cannot resolve, e.g. a valve lag below about 0.2 ms): the state was held.
+STATUS_STATE_HELD = 2
 #: Signal-table columns of plant outputs whose FMU name is taken by the seat unit's outputs.
 SIGNAL_COLUMNS = {"status": "plant_status"}
 
@@ -130,14 +134,16 @@ def _declare_parameters(machine: Machine) -> _Table:
     out = list(machine_variables(machine, ("chain", "base", "base_rest", "tracks", "hydraulics",
                                            "bucket")))
 
-    def add(name: str, start: float, unit: str | None, description: str) -> None:
-        out.append(Variable(name, "parameter", description, unit, start=float(start)))
+    def add(name: str, start: float, unit: str | None, description: str,
+            low: float | None = None) -> None:
+        out.append(Variable(name, "parameter", description, unit, start=float(start), min=low))
 
     add("dump_rate", DEFAULT_DUMP_RATE, "1/(s.rad)",
         "outflow per kilogram of payload and radian past the dump angle")
     soil = Soil()
     for field, (unit, description) in SOIL_FIELDS.items():
-        add(f"soil_{field}", getattr(soil, field), unit, description)
+        add(f"soil_{field}", getattr(soil, field), unit, description,
+            None if field in SIGNED_SOIL_FIELDS else 0.0)
     add("soil_on", 1.0, "1", "1: the soil acts; 0: no contact, no cutting, no filling, no"
         " payload (the counterfactual twin)")
     noise = SensorNoise()
@@ -352,8 +358,10 @@ def _output_variables(machine: Machine) -> tuple[Variable, ...]:
                  type="Boolean"),
         Variable("dump", "output", f"soil flows out of the bucket (more than {DUMP_FLOW_MIN}"
                  " kg/s)", type="Boolean"),
-        Variable("status", "output", f"0 ok; {STATUS_INPUT_HELD}: a non-finite input was"
-                 " replaced by the last good one on this step", type="Integer"),
+        Variable("status", "output", f"0 ok; bits: {STATUS_INPUT_HELD} a non-finite input was"
+                 f" replaced by the last good one on this step, {STATUS_STATE_HELD} the"
+                 " integration left the finite range (parameters whose dynamics the fixed"
+                 " sub-step cannot resolve) and the state was held", type="Integer"),
     ]
     return tuple(out)
 
@@ -437,14 +445,19 @@ def _init(f: PlantFunctions) -> ca.Function:
     return ca.Function("plant_init", [p], [x0, c], ["p"], ["x0", "c"])
 
 
+def _all_bounded(v: ca.SX) -> ca.SX:
+    """1 when every entry of ``v`` is finite and within ``FINITE_LIMIT``."""
+    flag = ca.fabs(v[0]) <= FINITE_LIMIT
+    for i in range(1, v.numel()):
+        flag = ca.logic_and(flag, ca.fabs(v[i]) <= FINITE_LIMIT)
+    return flag
+
+
 def _held_input(u: ca.SX, held: ca.SX) -> tuple[ca.SX, ca.SX]:
     """The input with each non-finite entry replaced by the last good one, and the status."""
     finite = [ca.fabs(u[i]) <= FINITE_LIMIT for i in range(u.numel())]
     good = ca.vertcat(*[ca.if_else(finite[i], u[i], held[i]) for i in range(u.numel())])
-    all_finite = finite[0]
-    for flag in finite[1:]:
-        all_finite = ca.logic_and(all_finite, flag)
-    return good, ca.if_else(all_finite, 0.0, float(STATUS_INPUT_HELD))
+    return good, ca.if_else(_all_bounded(u), 0.0, float(STATUS_INPUT_HELD))
 
 
 def _step(f: PlantFunctions) -> ca.Function:
@@ -460,9 +473,14 @@ def _step(f: PlantFunctions) -> ca.Function:
     checked = ca.Function("plant_input", [u_s, held_s], list(_held_input(u_s, held_s)))
     good, status = checked(u, x[lay.slices["held"]])
     rk4 = _rk4(f)
-    z = x[: integrated_size(lay)]
+    start = x[: integrated_size(lay)]
+    z = start
     for _ in range(f.substeps):
         z = rk4(z, good, p)
+    z_s = ca.SX.sym("z", integrated_size(lay))
+    bounded = ca.Function("plant_bounded", [z_s], [_all_bounded(z_s)])(z)
+    z = ca.if_else(bounded, z, start)
+    status = status + ca.if_else(bounded, 0.0, float(STATUS_STATE_HELD))
     y, lag, r_next = _outputs(f)(z, x[lay.slices["force_lag"]], x[lay.index("rng")], status, p)
     return ca.Function(
         "plant_step", [x, u, p, c], [ca.vertcat(z, lag, good, r_next), y],

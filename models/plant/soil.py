@@ -35,6 +35,11 @@ import casadi as ca
 
 from models.plant.hydraulics import smooth_saturation
 
+#: Floors of the three denominators (Pa, m/s, kg), far below any soil's, so that a soil of no
+#: penetration resistance, no cutting-speed regularisation or no density (0 is in their
+#: declared ranges) gives forces and fills of 0, never 0/0, at a tip at rest.
+FLOOR_BEARING, FLOOR_SPEED, FLOOR_MASS = 1e-6, 1e-12, 1e-9
+
 #: Depth smoothing of the contact (m): half the width of the knee at the ground line, over which
 #: the contact builds up (the soil surface's roughness); 5 mm keeps RK4's error at the teeth's
 #: impact on compacted gravel below 1e-5 of the force's range.
@@ -70,6 +75,8 @@ SOIL_FIELDS = {
     "ground_y": ("m", "ground height at x = 0"),
     "ground_slope": ("1", "ground slope dy/dx"),
 }
+#: The fields that may be negative; every other one is at least 0.
+SIGNED_SOIL_FIELDS = frozenset({"ground_y", "ground_slope"})
 
 
 def contact_depth(depth: ca.SX, width: float = DEPTH_SMOOTHING) -> ca.SX:
@@ -114,13 +121,15 @@ def tip_soil(
     d_s = contact_depth(depth)
     penetration_rate = -ca.dot(normal, tip_velocity)
     bearing = soil["bearing"] * bucket["width"] * BEARING_LENGTH
-    elastic = bearing * smooth_saturation(soil["stiffness"] * d_s / bearing)
+    elastic = bearing * smooth_saturation(soil["stiffness"] * d_s
+                                          / ca.fmax(bearing, FLOOR_BEARING))
     normal_force = ca.fmax(0.0, elastic * (1.0 + soil["hunt_crossley"] * penetration_rate))
-    speed = ca.sqrt(ca.dot(tip_velocity, tip_velocity) + soil["cut_speed"] ** 2)
+    speed = ca.fmax(ca.sqrt(ca.dot(tip_velocity, tip_velocity) + soil["cut_speed"] ** 2),
+                    FLOOR_SPEED)
     cutting = -soil["cutting"] * bucket["width"] * d_s * tip_velocity / speed
     swept = (ca.sqrt(ca.dot(tip_velocity, tip_velocity) + FILL_SPEED_SMOOTHING**2)
              - FILL_SPEED_SMOOTHING)
-    capacity_mass = soil["density"] * bucket["capacity"]
+    capacity_mass = ca.fmax(soil["density"] * bucket["capacity"], FLOOR_MASS)
     fill = (
         soil["density"] * bucket["width"] * d_s * swept
         * ca.fmax(0.0, 1.0 - payload / capacity_mass)

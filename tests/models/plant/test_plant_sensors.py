@@ -15,7 +15,7 @@ from harness.simulation.direct import run_plant
 from harness.simulation.events import flag_runs
 from models.conditioning.offline import nine_point_derivative
 from models.machine import load_machine
-from models.plant.model import STATUS_INPUT_HELD, output_names, plant_model
+from models.plant.model import STATUS_INPUT_HELD, STATUS_STATE_HELD, output_names, plant_model
 from tests.helpers.fmu_support import build, open_slave, run_slave, start, vrs
 
 MACHINE = load_machine()
@@ -147,3 +147,31 @@ def test_the_plant_fmu_holds_a_non_finite_input_and_says_so():
     reference = MODEL.simulate(u)
     scale = np.maximum(1.0, np.abs(reference).max(axis=0))
     assert (np.abs(y - reference) <= 1e-12 * scale).all()
+
+
+def test_a_soil_without_resistance_cut_speed_or_density_is_no_soil_above_the_ground():
+    """0 is in the declared ranges of the soil's penetration resistance, cutting-speed
+    regularisation and density: with the bucket above the ground every soil term is exactly
+    zero, so the run at rest equals the default soil's bit for bit (no 0/0 at a tip at rest)."""
+    u = np.zeros((100, MACHINE.n - 1))
+    reference = MODEL.simulate(u)
+    assert (reference[:, COLUMNS["true_depth"]] < 0.0).all()
+    for field in ("cut_speed", "bearing", "density"):
+        y = MODEL.simulate(u, MODEL.parameter_vector({f"soil_{field}": 0.0}))
+        np.testing.assert_array_equal(y, reference, err_msg=field)
+
+
+def test_parameters_the_fixed_step_cannot_resolve_hold_the_state_and_say_so():
+    """A valve lag of 0.1 ms (within its declared range) is below what RK4 on 0.5 ms sub-steps
+    resolves (its stability ends near 0.18 ms): the integration leaves the finite range, the
+    plant keeps the state it started the step from, ``status`` says so (bit 2), and no output
+    is ever non-finite; the machine file's lag on the same command never sets the bit."""
+    u = np.tile([-0.15, -0.4, 0.0], (400, 1))
+    assert (MODEL.simulate(u)[:, COLUMNS["status"]] == 0).all()
+    y = MODEL.simulate(u, MODEL.parameter_vector({"valve_lag[2]": 1e-4}))
+    assert np.isfinite(y).all()
+    held = (y[:, COLUMNS["status"]].astype(int) & STATUS_STATE_HELD) != 0
+    assert held.sum() > 100
+    states = [COLUMNS[f"true_q{i}"] for i in range(1, MACHINE.n + 1)]
+    rows = np.flatnonzero(held[1:]) + 1
+    np.testing.assert_array_equal(y[rows][:, states], y[rows - 1][:, states])
