@@ -5,7 +5,8 @@ A run directory holds
 - ``signals.parquet``: one row per 5 ms sample, the signal columns of ``harness/README.md``
   (``t``, the seat unit's inputs and outputs, the plant's ``true_*`` truth and event flags);
 - ``events.csv``: ``kind,t_start,t_end`` from the plant's own state (may be empty);
-- ``run.json``: what made the run (scenario, design, parameters, machine file, backend, …).
+- ``run.json``: what made the run (scenario, design, parameters, machine file and its text,
+  backend, …), every path absolute.
 
 :func:`write_run` writes the whole directory beside its destination under a temporary name and
 renames it into place, so a failed run never leaves a half-written result, and it replaces only
@@ -21,6 +22,7 @@ import math
 import os
 import shutil
 import tempfile
+import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -31,12 +33,20 @@ import pandas as pd
 from harness.errors import RunDirectoryError
 from harness.publish import current_umask
 from harness.signals import SignalFileError, finite_values, uniform_period
-from models.machine import DEFAULT_MACHINE, MACHINES_DIR, Machine, load_machine
+from models.machine import (
+    DEFAULT_MACHINE,
+    MACHINES_DIR,
+    Machine,
+    load_machine,
+    machine_from_dict,
+)
 from models.sampling import STEP_SIZE
 
 SIGNALS = "signals.parquet"
 EVENTS = "events.csv"
 META = "run.json"
+#: The field of ``run.json`` holding the machine file's text (:func:`machine_record`).
+MACHINE_TEXT = "machine_toml"
 EVENT_COLUMNS = ("kind", "t_start", "t_end")
 
 #: The fewest samples a run needs to be scored.
@@ -145,6 +155,7 @@ def write_run(run: Run, out_dir: str | Path) -> Path:
         run.signals.to_parquet(tmp / SIGNALS, index=False)
         run.events.to_csv(tmp / EVENTS, index=False)
         meta = {"machine": run.machine.source, "n": run.machine.n} | run.meta
+        meta |= machine_record(run.machine)
         (tmp / META).write_text(json.dumps(meta, indent=2, default=str) + "\n")
         if out_dir.exists():
             old = out_dir.with_name(f".{out_dir.name}.old")
@@ -176,7 +187,26 @@ def _read_json(path: Path) -> dict[str, Any]:
     return meta
 
 
+def machine_record(machine: Machine) -> dict[str, str]:
+    """``machine_toml``: the machine file's text, so that a run directory carries the machine
+    it ran on and is scored on that machine from any folder, whatever happens to the file
+    since (nothing for a machine that has no file)."""
+    path = Path(machine.source)
+    return {MACHINE_TEXT: path.read_text(encoding="utf-8")} if path.is_file() else {}
+
+
 def _machine(meta: dict[str, Any], directory: Path, source: Path) -> Machine:
+    text = meta.get(MACHINE_TEXT)
+    if text is not None:
+        if not isinstance(text, str):
+            raise RunDirectoryError(f"{source}: field '{MACHINE_TEXT}': expected the machine"
+                                    f" file's text, got {text!r}")
+        where = f"{source}: field '{MACHINE_TEXT}' (recorded from {meta.get('machine')})"
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise RunDirectoryError(f"{where}: not a machine file: {exc}") from exc
+        return machine_from_dict(data, source=str(meta.get("machine") or where))
     value = meta.get("machine")
     if value is None:
         return load_machine(DEFAULT_MACHINE)

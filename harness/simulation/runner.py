@@ -66,10 +66,18 @@ def fmi_version_of(backend: str, fmi_version: int | None) -> int | None:
     return fmi_version
 
 
+def absolute_source(source: str) -> str:
+    """A file's path made absolute (so a run read from another folder still finds it); a
+    source that is no file (``<memory>``, ``<bench>``) as it is."""
+    path = Path(source)
+    return str(path.resolve()) if path.is_file() else source
+
+
 def _meta(design: Design, parameters: dict[str, float], machine: Machine, dt: float,
           backend: str, started: float) -> dict[str, Any]:
-    return {"design": design.name, "designs_file": design.source, "parameters": parameters,
-            "machine": machine.source, "n": machine.n, "dt": dt, "backend": backend,
+    return {"design": design.name, "designs_file": absolute_source(design.source),
+            "parameters": parameters, "machine": absolute_source(machine.source),
+            "n": machine.n, "dt": dt, "backend": backend,
             "wall_time_s": round(time.perf_counter() - started, 3)}
 
 
@@ -120,5 +128,6 @@ def run_recorded_log(record: LogRecord, source: str, machine: Machine, design: D
                           progress=progress)
     else:
         run = run_log(record, machine, parameters)
-    return run.with_meta(log=source, duration=round(len(record.t) * seat.step_size, 9),
+    return run.with_meta(log=absolute_source(source),
+                         duration=round(len(record.t) * seat.step_size, 9),
                          **_meta(design, parameters, machine, seat.step_size, backend, started))

@@ -154,6 +154,31 @@ def test_a_scenario_runs_on_the_machine_given_with_machine(tmp_path):
     assert np.max(np.abs(default["tau1"] - seat["tau1"])) > 1e3  # the boom's mass counts
 
 
+def test_a_run_carries_its_machine_to_any_folder_and_past_any_edit(tmp_path, monkeypatch):
+    """A user's own machine file named like the shipped one, given relative to the user's
+    folder: ``run.json`` records it absolute and with its text, so the run read from another
+    folder, after the file was edited and then removed, is still the heavy machine it ran on
+    (not the shipped one of the same name), and its report's torques are that machine's."""
+    user = tmp_path / "user"
+    (user / "mm").mkdir(parents=True)
+    heavy = user / "mm" / "sk135sr5.toml"
+    heavy.write_text(DEFAULT_MACHINE.read_text().replace("m = 1050.0", "m = 2100.0"))
+    monkeypatch.chdir(user)
+    assert main(["run", SCENARIO, "--machine", "mm/sk135sr5.toml", "--backend", "direct",
+                 "--out", "rmm"]) == 0
+    meta = json.loads((user / "rmm" / "run.json").read_text())
+    assert meta["machine"] == str(heavy.resolve())
+    assert Path(meta["designs_file"]).is_absolute()
+    heavy.write_text(DEFAULT_MACHINE.read_text())
+    monkeypatch.chdir(tmp_path)
+    heavy.unlink()
+    run = read_run(user / "rmm")
+    assert run.machine.links[1].m == 2100.0
+    inputs = run.signals[["q1", "q2", "q3", "q4", "F_x", "F_y", "omega_seat"]].to_numpy()
+    np.testing.assert_array_equal(run_seat(run.machine, inputs, run.meta["parameters"])["tau1"],
+                                  run.signals["tau1"])
+
+
 def test_run_json_has_every_field_and_events_lie_on_the_sample_grid(tmp_path):
     out = tmp_path / "run"
     assert main(["run", SCENARIO, "--backend", "direct", "--out", str(out)]) == 0
