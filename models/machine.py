@@ -221,6 +221,18 @@ def _bucket(check: FieldChecker, data: dict[str, Any]) -> Bucket:
     )
 
 
+def _check_nominal_pose(check: FieldChecker, links: tuple[Link, ...],
+                        q_nominal: tuple[float, ...]) -> None:
+    """Every joint of ``q_nominal`` within its link's range: the plant starts there when a
+    scenario gives no ``[start]``."""
+    for i, (link, q) in enumerate(zip(links, q_nominal, strict=True), start=1):
+        if not link.q_min <= q <= link.q_max:
+            raise check.invalid(
+                "base", f"q_nominal[{i}]",
+                f"an angle within joint {i}'s ({link.name}) range {link.q_min:g} … "
+                f"{link.q_max:g} rad", q)
+
+
 def machine_from_dict(data: dict[str, Any], source: str = "<memory>") -> Machine:
     """Validate a parsed machine file and return the :class:`Machine` it describes."""
     check = FieldChecker(source, MachineFileError)
@@ -246,6 +258,7 @@ def machine_from_dict(data: dict[str, Any], source: str = "<memory>") -> Machine
         track_centre=(check.number(base_table, "track_centre", "base")
                       if "track_centre" in base_table else None),
     )
+    _check_nominal_pose(check, links, base.q_nominal)
     if "seat" not in data:
         raise check.error("", "missing table [seat] (point)")
     seat_table = check.table(data, "seat", _SEAT_KEYS)

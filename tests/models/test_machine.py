@@ -61,6 +61,11 @@ def edit(pattern: str, replacement: str, count: int = 1) -> str:
         (edit(r"^q_min = -2\.70\n", ""), r"links\[3\] \(arm\): missing field 'q_min'"),
         (edit(r"^point = \[0\.10, 1\.95\]", "point = [0.10, 1.95, 0.0]"),
          r"seat: field 'point': expected a list of 2 finite numbers"),
+        (edit(r"^q_nominal = \[0\.0, 0\.6981317007977318", "q_nominal = [0.0, 2.5"),
+         r"base: field 'q_nominal\[2\]': expected an angle within joint 2's \(boom\) range"
+         r" -0\.7 … 1\.2 rad, got 2\.5"),
+        (edit(r"^q_nominal = \[0\.0,", "q_nominal = [0.3,"),
+         r"base: field 'q_nominal\[1\]': expected an angle within joint 1's \(base\) range"),
         ("gravity = [1", r"not valid TOML"),
     ],
 )
