@@ -3,7 +3,10 @@
 
 A machine file is TOML with ``name``, ``gravity``, a ``[base]`` table (the ground's rotational
 spring-damper under the tracks), a ``[seat]`` table and one ``[[links]]`` table per link. Every
-error names the file, the link and the field, and says what was expected.
+error names the file, the link and the field, and says what was expected. Every value the units
+take as a parameter is held to the range its FMU variable declares
+(:func:`models.machine_parameters.check_parameter_ranges`), so no FMU is built with a start
+value outside its own ``min``/``max``.
 
 Two optional tables describe the machine for the plant (``models/README.md`` §6):
 
@@ -263,10 +266,14 @@ def machine_from_dict(data: dict[str, Any], source: str = "<memory>") -> Machine
         raise check.error("", "missing table [seat] (point)")
     seat_table = check.table(data, "seat", _SEAT_KEYS)
     seat = Seat(point=check.vector(seat_table, "point", "seat", 2))
-    return Machine(
+    machine = Machine(
         name=name, gravity=gravity, links=links, base=base, seat=seat, source=source,
         hydraulics=_hydraulics(check, data, n), bucket=_bucket(check, data),
     )
+    from models.machine_parameters import check_parameter_ranges  # it imports this module
+
+    check_parameter_ranges(machine, check)
+    return machine
 
 
 def load_machine(path: str | Path = DEFAULT_MACHINE) -> Machine:

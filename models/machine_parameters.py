@@ -20,6 +20,7 @@ parameter vector by these names (:func:`chain_vector`), never by offsets.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import casadi as ca
@@ -28,6 +29,7 @@ from models.fmu.step_model import Variable
 from models.fmu.step_model import parameter as _par
 from models.machine import Machine
 from models.mechanics.chain import ChainParameters
+from models.toml_checker import FieldChecker
 
 GROUPS = ("chain", "ranges", "base", "base_rest", "tracks", "hydraulics", "bucket",
           "inclinometer")
@@ -170,3 +172,71 @@ def chain_vector(parameter: Callable[[str], ca.SX], n: int) -> ca.SX:
 def joint_names(prefix: str, n: int, first: int = 1) -> list[str]:
     """``prefix[first] … prefix[n]`` (e.g. ``q_min[1]…``, ``k_h[2]…``)."""
     return [f"{prefix}[{i}]" for i in range(first, n + 1)]
+
+
+#: Where each per-link parameter is written in a link's table (field, component or None).
+_LINK_FIELDS: dict[str, tuple[str, int | None]] = {
+    "a_x": ("a", 1), "a_y": ("a", 2), "c_x": ("c", 1), "c_y": ("c", 2), "m": ("m", None),
+    "I": ("I", None), "q_min": ("q_min", None), "q_max": ("q_max", None),
+}
+#: Where each per-actuated-joint parameter is written in ``[hydraulics]`` (a list over 2..n).
+_JOINT_FIELDS = {"k_h": "stiffness", "c_h": "damping", "tau_relief": "relief_torque",
+                 "valve_lag": "valve_lag", "rate_max": "max_rate"}
+#: Where each machine-wide parameter is written: (table, field); "" is the top level.
+_SCALAR_FIELDS = {
+    "gravity": ("", "gravity"), "k_b": ("base", "k_b"), "c_b": ("base", "c_b"),
+    "q1_rest": ("base", "q1_rest"), "track_length": ("base", "track_length"),
+    "track_centre": ("base", "track_centre"), "relief_time": ("hydraulics", "relief_time"),
+    "bucket_width": ("bucket", "width"), "bucket_capacity": ("bucket", "capacity"),
+    "dump_angle": ("bucket", "dump_angle"),
+}
+
+
+def _family(name: str) -> tuple[str, int | None]:
+    """``"a_x[2]"`` → ``("a_x", 2)``; ``"gravity"`` → ``("gravity", None)``."""
+    family, _, index = name.partition("[")
+    return family, int(index.rstrip("]")) if index else None
+
+
+def _given(machine: Machine, table: str, field: str) -> bool:
+    """Whether the machine file gives ``table.field`` (the plant derives what it leaves out)."""
+    if table == "hydraulics":
+        return machine.hydraulics is not None and getattr(machine.hydraulics, field) is not None
+    if field in ("track_length", "track_centre"):
+        return getattr(machine.base, field) is not None
+    return True
+
+
+def file_field(machine: Machine, name: str) -> tuple[str, str, bool]:
+    """Where in ``machine``'s file a machine parameter (FMU ``name``) is written: its place,
+    its field and whether the file gives it (the plant derives what it leaves out), e.g.
+    ``("links[2] (boom)", "a[1]", True)`` for ``a_x[2]``."""
+    family, index = _family(name)
+    if family in _LINK_FIELDS and index is not None:
+        field, component = _LINK_FIELDS[family]
+        where = f"links[{index}] ({machine.links[index - 1].name})"
+        return where, field if component is None else f"{field}[{component}]", True
+    if family == "inclinometer":
+        return "seat", f"point[{index}]", True
+    if family in _JOINT_FIELDS and index is not None:
+        field = _JOINT_FIELDS[family]
+        return (f"hydraulics ({machine.links[index - 1].name})", f"{field}[{index - 1}]",
+                _given(machine, "hydraulics", field))
+    place, field = _SCALAR_FIELDS[family]
+    return place, field, _given(machine, place, field)
+
+
+def check_parameter_ranges(machine: Machine, check: FieldChecker) -> None:
+    """Every machine parameter's value within the range its FMU variable declares (FMI asks
+    ``min <= start <= max``; a ``--set`` or a design is held to the same range): ``check``'s
+    error naming the file's place and field, the range and the parameter otherwise."""
+    for variable in machine_variables(machine, GROUPS):
+        lo = -math.inf if variable.min is None else variable.min
+        hi = math.inf if variable.max is None else variable.max
+        if variable.start is None or lo <= variable.start <= hi:
+            continue
+        where, field, given = file_field(machine, variable.name)
+        origin = "" if given else ", derived from the chain (the file leaves it out)"
+        raise check.error(
+            where, f"field '{field}': expected a number from {lo:g} to {hi:g} (FMU parameter"
+            f" '{variable.name}'), got {variable.start!r}{origin}")

@@ -10,6 +10,8 @@ from pathlib import Path
 import pytest
 
 from models.machine import DEFAULT_MACHINE, MachineFileError, load_machine
+from models.machine_parameters import GROUPS, file_field, machine_variables
+from tests.helpers.machines import machine_text, scaled_machine_text
 
 DEFAULT_TEXT = Path(DEFAULT_MACHINE).read_text()
 
@@ -66,6 +68,23 @@ def edit(pattern: str, replacement: str, count: int = 1) -> str:
          r" -0\.7 … 1\.2 rad, got 2\.5"),
         (edit(r"^q_nominal = \[0\.0,", "q_nominal = [0.3,"),
          r"base: field 'q_nominal\[1\]': expected an angle within joint 1's \(base\) range"),
+        (edit(r"^gravity = 9\.81", "gravity = 200"),
+         r"top level: field 'gravity': expected a number from 0 to 100 \(FMU parameter"
+         r" 'gravity'\), got 200\.0"),
+        (edit(r"^a = \[4\.68, 0\.00\]", "a = [150, 0]"),
+         r"links\[2\] \(boom\): field 'a\[1\]': expected a number from -100 to 100"
+         r" \(FMU parameter 'a_x\[2\]'\), got 150\.0"),
+        (edit(r"^m = 1050\.0", "m = 2e9"),
+         r"links\[2\] \(boom\): field 'm': expected a number from 1e-06 to 1e\+09"),
+        (edit(r"^valve_lag = \[0\.08, 0\.08, 0\.06\]", "valve_lag = [0.08, 20.0, 0.06]"),
+         r"hydraulics \(arm\): field 'valve_lag\[2\]': expected a number from 1e-06 to 10"
+         r" \(FMU parameter 'valve_lag\[3\]'\), got 20\.0"),
+        (edit(r"^point = \[0\.10, 1\.95\]", "point = [0.10, 195.0]"),
+         r"seat: field 'point\[2\]': expected a number from -100 to 100"),
+        (edit(r"^track_length = 2\.9", "track_length = 290.0"),
+         r"base: field 'track_length': expected a number from 0\.001 to 100"),
+        (edit(r"^width = 0\.80", "width = 1000.0"),
+         r"bucket: field 'width': expected a number from 0\.001 to 100"),
         ("gravity = [1", r"not valid TOML"),
     ],
 )
@@ -92,3 +111,27 @@ def test_base_link_range_is_optional(tmp_path):
     text = edit(r"^q_min = -0\.20\nq_max = 0\.20\n", "")
     machine = load_machine(write(tmp_path, text))
     assert machine.links[0].q_min < 0.0 < machine.links[0].q_max
+
+
+def test_every_machine_parameter_is_traced_to_its_field_in_the_file(tmp_path):
+    # the range check names a field for every parameter the units take from a machine file,
+    # and says which ones the plant derives because the file leaves them out
+    no_hydraulics = edit(r"^\[hydraulics\]\n(.*\n)*?relief_time.*\n", "")
+    machine = load_machine(write(tmp_path, no_hydraulics))
+    fields = {v.name: file_field(machine, v.name) for v in machine_variables(machine, GROUPS)}
+    assert fields["a_y[3]"] == ("links[3] (arm)", "a[2]", True)
+    assert fields["inclinometer[1]"] == ("seat", "point[1]", True)
+    assert fields["dump_angle"] == ("bucket", "dump_angle", True)
+    assert fields["k_h[2]"] == ("hydraulics (boom)", "stiffness[1]", False)
+    assert fields["rate_max[4]"] == ("hydraulics (bucket)", "max_rate[3]", False)
+    assert fields["track_centre"] == ("base", "track_centre", True)
+
+
+@pytest.mark.parametrize(("length", "mass", "ground"),
+                         [(0.8, 0.45, 0.8), (1.18, 1.55, 1.1), (1.0, 1.0, 1.0)])
+def test_machines_of_other_sizes_are_within_the_parameter_ranges(tmp_path, length, mass,
+                                                                 ground):
+    machine = load_machine(write(tmp_path, scaled_machine_text(length, mass, ground)))
+    assert machine.m.sum() == pytest.approx(mass * (11500 + 1050 + 520 + 400))
+    for n in (2, 3, 4, 5):
+        assert load_machine(write(tmp_path, machine_text(n))).n == n
