@@ -16,7 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from harness.signals import finite_values, joint_columns, require_columns, uniform_period
+from harness.signals import (
+    finite_values,
+    joint_columns,
+    refuse_extra_joints,
+    require_columns,
+    uniform_period,
+)
 from models.conditioning.offline import (
     condition,
     lowpass_design,
@@ -55,6 +61,7 @@ def machine_states(
     n = machine.n
     q_cols = joint_columns("q", n)
     require_columns(signals, ["t", *q_cols], source)
+    refuse_extra_joints(signals, n, source)
     t = finite_values(signals, ["t"], source)[:, 0]
     q = finite_values(signals, q_cols, source)
     if {"F_x", "F_y"} & set(signals.columns):

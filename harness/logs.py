@@ -1,7 +1,8 @@
 """Recorded logs in place of the plant (``harness/README.md``, log replay): validate, repair
 what is safe, refuse what is not.
 
-A log needs ``t``, ``q1…qn``, ``F_x``, ``F_y``, ``omega_seat``. What is done with it:
+A log needs ``t``, ``q1…qn``, ``F_x``, ``F_y``, ``omega_seat``, and no joint columns beyond the
+machine's n (a log of another machine is refused, not cut). What is done with it:
 
 - **Time** must increase. A uniform 200 Hz log is used as it is. Jittered timestamps (every step
   within ±50 % of the median) and uniform logs at another rate are interpolated onto a 200 Hz grid
@@ -28,7 +29,12 @@ import pandas as pd
 from scipy import signal
 
 from harness.errors import SignalFileError
-from harness.signals import read_signals, require_columns, seat_input_columns
+from harness.signals import (
+    read_signals,
+    refuse_extra_joints,
+    require_columns,
+    seat_input_columns,
+)
 from models.sampling import STEP_SIZE
 
 MIN_RATE_HZ = 50.0
@@ -158,6 +164,7 @@ def log_record(frame: pd.DataFrame, n: int, source: str = "<log>") -> LogRecord:
     """Validate and repair a recorded log (module docstring) into seat-unit inputs."""
     columns = seat_input_columns(n)
     require_columns(frame, ["t", *columns], source)
+    refuse_extra_joints(frame, n, source)
     notes: list[str] = []
     try:
         t = pd.to_numeric(frame["t"], errors="raise").to_numpy(dtype=float)

@@ -4,6 +4,7 @@ write them atomically."""
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -78,6 +79,24 @@ def require_columns(frame: pd.DataFrame, columns: list[str], source: str) -> Non
             f"{source}: missing column '{missing[0]}'"
             + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else "")
             + f"; the file has: {have}"
+        )
+
+
+#: The joint-state columns of a signal file, ``q{k}``, ``dq{k}``, ``ddq{k}``.
+JOINT_PREFIXES = ("q", "dq", "ddq")
+
+
+def refuse_extra_joints(frame: pd.DataFrame, n: int, source: str) -> None:
+    """Raise naming the joint-state columns of joints beyond ``n`` (``q4`` for a 3-link
+    machine): a record of another machine, which read with this one would drop them."""
+    pattern = re.compile(rf"^(?:{'|'.join(JOINT_PREFIXES)})(\d+)$")
+    extra = [str(c) for c in frame.columns
+             if (match := pattern.match(str(c))) and int(match[1]) > n]
+    if extra:
+        raise SignalFileError(
+            f"{source}: column{'s' if len(extra) > 1 else ''} {', '.join(extra)} of joints"
+            f" beyond the machine's {n} links (expected q1 … q{n}): a record of another"
+            " machine? Give its machine file with --machine"
         )
 
 

@@ -148,3 +148,12 @@ def test_signal_tables_name_the_time_of_a_bad_sample():
     t[80:] += 0.002
     with pytest.raises(SignalFileError, match=r"the step after t = 0\.395 s is 0\.007 s"):
         uniform_period(t, "s.parquet")
+
+
+def test_joints_beyond_the_machine_are_refused_with_the_machine_s_links():
+    # a 4-joint log replayed on a 3-link machine would silently drop q4
+    with pytest.raises(SignalFileError) as info:
+        log_record(log(), 3, "four.csv")
+    assert str(info.value).startswith(
+        "four.csv: column q4 of joints beyond the machine's 3 links (expected q1 … q3)")
+    assert log_record(log().drop(columns="q4"), 3).u.shape[1] == 3 + 3

@@ -11,6 +11,7 @@ from harness.decomposition_table import decomposition_columns
 from models.conditioning.offline import condition
 from models.machine import DEFAULT_MACHINE, load_machine
 from models.mechanics.decomposition import decompose
+from tests.helpers.machines import write_machine
 
 
 def trajectory(samples: int = 400, h: float = 0.005) -> pd.DataFrame:
@@ -101,3 +102,18 @@ def test_unknown_format_is_refused(tmp_path, capsys):
     source.write_text("t,q1\n")
     assert main(["decompose", "--input", str(source), "--output", str(tmp_path / "o.csv")]) == 2
     assert "unknown table format '.xlsx'" in capsys.readouterr().err
+
+
+def test_joints_beyond_the_machine_are_refused_not_dropped(tmp_path, capsys):
+    # a 4-joint record decomposed with a 3-link machine would silently lose q4
+    source = tmp_path / "four_joints.csv"
+    trajectory().to_csv(source, index=False)
+    machine = write_machine(tmp_path, 3)
+    out = tmp_path / "out.csv"
+    assert main(["decompose", "--machine", str(machine), "--input", str(source),
+                 "--output", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0, err
+    assert (f"{source}: columns q4, dq4, ddq4 of joints beyond the machine's 3 links"
+            " (expected q1 … q3)") in err, err
+    assert not out.exists()
