@@ -101,11 +101,18 @@ def cases_of(args: argparse.Namespace) -> list[Case]:
     """The sweep's cases from the arguments (validated before anything runs)."""
     from harness.designs import load_designs
     from harness.scenario import load_scenario
-    from harness.studies.bench import NAIVE, Case, grid, random_sample, varied_scenario
+    from harness.studies.bench import (
+        NAIVE,
+        Case,
+        check_designs,
+        grid,
+        random_sample,
+        varied_scenario,
+    )
     from models.fmu.registry import unit_model
 
-    scenarios = [load_scenario(name) for name in args.scenarios]
-    unit = unit_model("SalientSeat", scenarios[0].machine)
+    scenarios = {name: load_scenario(name) for name in args.scenarios}
+    unit = unit_model("SalientSeat", next(iter(scenarios.values())).machine)
     designs = load_designs(unit, args.designs)
     chosen = args.design or list(designs)
     unknown = [d for d in chosen if d not in designs]
@@ -116,6 +123,7 @@ def cases_of(args: argparse.Namespace) -> list[Case]:
         raise SweepError(f"{args.designs}: needs a '{NAIVE}' design (the load reference)")
     chosen = list(dict.fromkeys([NAIVE, *chosen]))
     conditionings = _conditionings(args.conditioning, unit)
+    check_designs(scenarios, args.designs, chosen, conditionings)
     variations = grid(_axes(args.grid))
     if args.sample:
         ranges = _ranges(args.ranges)

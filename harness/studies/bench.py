@@ -206,6 +206,31 @@ def check_conditioning(edges: tuple[float, float], unit: StepModel, source: str
     return float(pass_hz), float(stop_hz)
 
 
+def check_designs(scenarios: dict[str, Scenario], designs_file: str | Path,
+                  names: Iterable[str], conditionings: Iterable[tuple[float, float]]) -> None:
+    """Every design of ``names`` and every conditioning checked against the seat unit of every
+    scenario's machine, before anything runs: a design that cannot run on one of them would
+    fail its cases there and be ranked over fewer cases than the others. The error names the
+    scenario and its machine."""
+    names, conditionings = list(names), list(conditionings)
+    checked: set[Any] = set()
+    for name, scenario in scenarios.items():
+        if scenario.machine in checked:
+            continue
+        checked.add(scenario.machine)
+        unit = unit_model("SalientSeat", scenario.machine)
+        designs = load_designs(unit, designs_file)
+        try:
+            for design in names:
+                designs[design].parameters  # noqa: B018 - the check itself
+            for edges in conditionings:
+                check_conditioning(edges, unit, f"conditioning {conditioning_label(edges)}")
+        except UserError as exc:
+            machine = scenario.machine
+            raise type(exc)(f"{exc} (scenario {name} runs on {machine.source},"
+                            f" {machine.n} links)") from exc
+
+
 def case_settings(case: Case, scenario: Scenario, designs_file: str | Path) -> dict[str, float]:
     """The design's parameters with the benchmark's conditioning on top."""
     designs = load_designs(unit_model("SalientSeat", scenario.machine), designs_file)

@@ -32,6 +32,7 @@ from harness.studies.bench import (
 from harness.studies.ranking import FEEL_FLOOR, design_summary, pareto_ranks
 from models.conditioning.offline import lowpass_design
 from tests.helpers.feel_reference import band_amplitude_sum, brute_feel
+from tests.helpers.machines import write_scenario
 
 SCENARIO = "bucket_impact"  # the shortest shipped scenario (10 s)
 DT = 0.005
@@ -396,3 +397,20 @@ def test_bench_command_rejects_bad_grids(tmp_path, capsys):
     assert main(["bench", SCENARIO, "--grid", "soil.colour=1,2", "--out",
                  str(tmp_path / "b")]) == 2
     assert "variation 'soil.colour': unknown" in capsys.readouterr().err
+
+
+def test_every_design_is_checked_on_every_scenario_s_machine(tmp_path, capsys):
+    # a design that cannot run on the second scenario's 3-link machine would fail its case
+    # there and be ranked over one case against naive's two
+    scenario = write_scenario(tmp_path, 3)
+    designs = tmp_path / "designs.toml"
+    designs.write_text('[designs.naive]\nsource_mode = 1\n\n'
+                       '[designs.four_links]\nw_ext = 1.0\n"w_acc[4]" = 0.5\n')
+    out = tmp_path / "b"
+    assert main(["bench", SCENARIO, str(scenario), "--designs", str(designs),
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert (f"{designs}: design 'four_links': unknown parameter 'w_acc[4]': this machine has"
+            f" w_acc[1] … w_acc[3] (scenario {scenario} runs on {tmp_path / 'machine3.toml'},"
+            " 3 links)") in err, err
+    assert not out.exists()
