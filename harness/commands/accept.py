@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from harness.commands import positive_int
 from harness.designs import DEFAULT_DESIGNS
 from models.conditioning.sizing import BENCH_PASS_HZ, BENCH_STOP_HZ
 
@@ -31,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="online conditioning edges (Hz) of every run (default"
                    f" {BENCH_PASS_HZ:g}:{BENCH_STOP_HZ:g})")
     p.add_argument("--junit", type=Path, help="write JUnit XML here")
-    p.add_argument("--workers", type=int, default=None, help="local processes")
+    p.add_argument("--workers", type=positive_int, default=None, help="local processes")
     p.add_argument("--out", type=Path, default=Path("reports/accept"),
                    help="folder for the cases (finished ones are reused)")
     p.set_defaults(func=run)

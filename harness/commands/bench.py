@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from harness.commands import positive_int
 from harness.designs import DEFAULT_DESIGNS
 from harness.errors import SweepError
 from models.conditioning.sizing import BENCH_CONDITIONING as DEFAULT_CONDITIONING
@@ -38,12 +39,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                    " 1:3)")
     p.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
                    help="vary a scenario parameter over values: seed, soil.FIELD, noise.FIELD")
-    p.add_argument("--sample", type=int, default=0, metavar="N",
+    p.add_argument("--sample", type=positive_int, default=0, metavar="N",
                    help="draw N random variations from the --range options")
     p.add_argument("--range", dest="ranges", action="append", default=[],
                    metavar="KEY=LO:HI", help="range of a parameter for --sample (LO < HI)")
     p.add_argument("--sample-seed", type=int, default=0, help="seed of the random sample")
-    p.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
+    p.add_argument("--workers", type=positive_int, default=None,
+                   help="local processes (default: cores)")
     p.add_argument("--executor", choices=("local", "dask"), default="local")
     p.add_argument("--scheduler", help="Dask scheduler address for --executor dask")
     p.add_argument("--backend", choices=("direct", "fmu"), default="direct")

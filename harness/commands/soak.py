@@ -12,6 +12,8 @@ import argparse
 import json
 from pathlib import Path
 
+from harness.commands import positive_int
+
 #: The outputs must equal the compiled step in process exactly (the same generated C) ...
 #: and the Python (CasADi) reference to this normalised difference.
 SIMULATE_TOLERANCE = 1e-12
@@ -36,9 +38,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         " state is subnormal.",
     )
     p.add_argument("--hours", type=float, default=10.0, help="simulated hours (default 10)")
-    p.add_argument("--every", type=int, default=6000,
+    p.add_argument("--every", type=positive_int, default=6000,
                    help="steps between output checkpoints (default 6000 = 30 s)")
-    p.add_argument("--chunk", type=int, default=240_000,
+    p.add_argument("--chunk", type=positive_int, default=240_000,
                    help="steps per timed chunk (default 240000 = 20 min)")
     p.add_argument("--json", type=Path, help="also write the figures to this file (JSON)")
     p.set_defaults(func=run)

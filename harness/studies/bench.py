@@ -422,12 +422,24 @@ def _local(cases: list[Case], designs_file: str, workers: int, record: Callable[
                                       "error": "the worker process died running this case"})
 
 
+def _dask_client(scheduler: str) -> Any:
+    """A client of the Dask scheduler at ``scheduler``; one line naming the option and the
+    address when there is none to reach."""
+    from distributed import Client
+
+    try:
+        return Client(scheduler)
+    except (OSError, ValueError) as exc:
+        reason = (str(exc).splitlines() or [type(exc).__name__])[0]
+        raise SweepError(f"--scheduler {scheduler}: cannot reach a Dask scheduler at that"
+                         f" address ({reason})") from exc
+
+
 def _dask(cases: list[Case], designs_file: str, scheduler: str,
           record: Callable[[dict], None], worker: Worker) -> None:
-    from distributed import Client
     from distributed import as_completed as dask_completed
 
-    with Client(scheduler) as client:
+    with _dask_client(scheduler) as client:
         futures = client.map(worker, cases, [designs_file] * len(cases), [None] * len(cases),
                              pure=False)
         for future in dask_completed(futures):

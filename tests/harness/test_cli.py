@@ -84,3 +84,24 @@ def test_the_command_line_catches_only_user_errors():
     handlers = [node for node in ast.walk(ast.parse((ROOT / "harness" / "cli.py").read_text()))
                 if isinstance(node, ast.ExceptHandler)]
     assert sorted(ast.unparse(h.type) for h in handlers) == ["KeyboardInterrupt", "UserError"]
+
+
+@pytest.mark.parametrize("arguments", [
+    ["bench", "bucket_impact", "--workers", "-1"],
+    ["bench", "bucket_impact", "--workers", "0"],
+    ["bench", "bucket_impact", "--sample", "-1", "--range", "seed=1:5"],
+    ["accept", "paper_cycle", "--workers", "-2"],
+    ["accept", "paper_cycle", "--workers", "two"],
+    ["soak", "--every", "0"],
+    ["soak", "--chunk", "1.5"],
+])
+def test_counts_must_be_positive_integers(tmp_path, capsys, arguments):
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as info:
+        cli.main([*arguments, *(["--out", str(out)] if arguments[0] != "soak" else [])])
+    assert info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    option, value = arguments[-2:] if "--range" not in arguments else arguments[2:4]
+    assert err == (f"salient-seat {arguments[0]}: error: argument {option}: expected a"
+                   f" positive integer, got '{value}'"), err
+    assert not out.exists()

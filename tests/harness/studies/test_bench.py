@@ -414,3 +414,15 @@ def test_every_design_is_checked_on_every_scenario_s_machine(tmp_path, capsys):
             f" w_acc[1] … w_acc[3] (scenario {scenario} runs on {tmp_path / 'machine3.toml'},"
             " 3 links)") in err, err
     assert not out.exists()
+
+
+def test_an_unreachable_dask_scheduler_is_one_line_naming_the_option(tmp_path, capsys):
+    dask = pytest.importorskip("dask")
+    out = tmp_path / "b"
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        assert main(["bench", SCENARIO, "--design", "selective_ext", "--executor", "dask",
+                     "--scheduler", "tcp://127.0.0.1:1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("salient-seat bench: error: --scheduler tcp://127.0.0.1:1: cannot"
+                          " reach a Dask scheduler at that address (") and err.count("\n") == 1
+    assert not (out / "bench.csv").exists()
