@@ -67,6 +67,9 @@ def _axes(items: list[str]) -> dict[str, list[Value]]:
         key, sep, values = item.partition("=")
         if not sep or not values:
             raise SweepError(f"--grid {item}: expected KEY=V1,V2,...")
+        if key in axes:
+            raise SweepError(f"--grid {item}: '{key}' is already varied by an earlier --grid;"
+                             f" give all its values in one, --grid {key}=V1,V2,...")
         try:
             axes[key] = [_number(v) for v in values.split(",")]
         except ValueError as exc:

@@ -426,3 +426,12 @@ def test_an_unreachable_dask_scheduler_is_one_line_naming_the_option(tmp_path, c
     assert err.startswith("salient-seat bench: error: --scheduler tcp://127.0.0.1:1: cannot"
                           " reach a Dask scheduler at that address (") and err.count("\n") == 1
     assert not (out / "bench.csv").exists()
+
+
+def test_a_repeated_grid_key_is_refused_not_dropped(tmp_path, capsys):
+    out = tmp_path / "b"
+    assert main(["bench", SCENARIO, "--design", "selective_ext", "--grid", "seed=1,2",
+                 "--grid", "seed=3", "--out", str(out)]) == 2
+    assert ("--grid seed=3: 'seed' is already varied by an earlier --grid; give all its values"
+            " in one, --grid seed=V1,V2,...") in capsys.readouterr().err
+    assert not out.exists()
