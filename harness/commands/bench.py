@@ -18,6 +18,13 @@ if TYPE_CHECKING:
     from models.fmu.step_model import StepModel
 
 
+#: What a variation may set, as ``--grid``/``--range`` help names it: a key, or ``GROUP.FIELD``
+#: for every field of a table. The keys themselves are
+#: :func:`harness.studies.bench.variation_keys`, which loads the scenario checker, too heavy for
+#: ``--help``; a test holds the two equal.
+VARIATION_FAMILIES = ("seed", "soil.FIELD", "noise.FIELD", "base.k_b", "base.c_b")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "bench",
@@ -38,11 +45,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                    f" {DEFAULT_CONDITIONING[0]:g}:{DEFAULT_CONDITIONING[1]:g}; the paper's is"
                    " 1:3)")
     p.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
-                   help="vary a scenario parameter over values: seed, soil.FIELD, noise.FIELD")
+                   help="vary a scenario parameter over values: "
+                   + ", ".join(VARIATION_FAMILIES))
     p.add_argument("--sample", type=positive_int, default=0, metavar="N",
                    help="draw N random variations from the --range options")
     p.add_argument("--range", dest="ranges", action="append", default=[],
-                   metavar="KEY=LO:HI", help="range of a parameter for --sample (LO < HI)")
+                   metavar="KEY=LO:HI",
+                   help="range of a parameter for --sample (LO < HI; the keys of --grid)")
     p.add_argument("--sample-seed", type=int, default=0, help="seed of the random sample")
     p.add_argument("--workers", type=positive_int, default=None,
                    help="local processes (default: cores)")

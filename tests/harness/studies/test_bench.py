@@ -12,6 +12,7 @@ import pytest
 from scipy import signal
 
 from harness.cli import main
+from harness.commands.bench import VARIATION_FAMILIES
 from harness.errors import ScenarioError, SweepError
 from harness.report.bench_report import write_bench_outputs
 from harness.scenario import load_scenario, scenario_path
@@ -27,6 +28,7 @@ from harness.studies.bench import (
     read_traces,
     run_sweep,
     safe_case_row,
+    variation_keys,
     varied_scenario,
 )
 from harness.studies.ranking import FEEL_FLOOR, design_summary, pareto_ranks
@@ -435,3 +437,18 @@ def test_a_repeated_grid_key_is_refused_not_dropped(tmp_path, capsys):
     assert ("--grid seed=3: 'seed' is already varied by an earlier --grid; give all its values"
             " in one, --grid seed=V1,V2,...") in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_grid_help_names_every_variation_key(capsys):
+    # --help cannot load the scenario checker, so the help's families are written beside it
+    def covers(family: str, key: str) -> bool:
+        group, _, field = family.partition(".")
+        return family == key or (field == "FIELD" and key.startswith(f"{group}."))
+
+    keys = variation_keys()
+    assert all(any(covers(f, k) for f in VARIATION_FAMILIES) for k in keys)
+    assert all(any(covers(f, k) for k in keys) for f in VARIATION_FAMILIES)
+    with pytest.raises(SystemExit):
+        main(["bench", "--help"])
+    assert " ".join(capsys.readouterr().out.split()).count(
+        "over values: seed, soil.FIELD, noise.FIELD, base.k_b, base.c_b") == 1
