@@ -110,6 +110,16 @@ class Acceptance:
     without_limits: list[str] = field(default_factory=list)
 
 
+def _limit_hint(key: str) -> str:
+    """`` (did you mean 'x'?)`` with the limit names nearest ``key`` (both bounds of a score
+    given without one); empty when none is near."""
+    if key in SCORES:
+        return f" (did you mean '{key}_min' or '{key}_max'?)"
+    names = [f"{score}_{bound}" for score in SCORES for bound in ("min", "max")]
+    close = difflib.get_close_matches(key, names, n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
 def acceptance_limits(scenario: str) -> list[Limit]:
     """The limits a scenario file carries (none if it has no ``[acceptance]`` table)."""
     path = scenario_path(scenario)
@@ -125,10 +135,9 @@ def acceptance_limits(scenario: str) -> list[Limit]:
         for key, value in table.items():
             score, _, bound = key.rpartition("_")
             if bound not in ("min", "max") or score not in SCORES:
-                close = difflib.get_close_matches(score or key, list(SCORES), n=1)
-                hint = f" (did you mean '{close[0]}_{bound or 'min'}'?)" if close else ""
                 raise AcceptanceError(
-                    f"{path}: acceptance.{design}: unknown limit '{key}'{hint}; expected"
+                    f"{path}: acceptance.{design}: unknown limit '{key}'{_limit_hint(key)};"
+                    " expected"
                     f" SCORE_min or SCORE_max with SCORE one of {', '.join(SCORES)}")
             value = check.number(table, key, f"acceptance.{design}")
             limits.append(Limit(str(scenario), design, score, bound, value))

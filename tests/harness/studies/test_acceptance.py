@@ -81,11 +81,20 @@ def test_an_unknown_design_is_a_configuration_error_with_a_suggestion(tmp_path, 
     assert not (tmp_path / "a").exists()  # nothing ran
 
 
-def test_an_unknown_limit_is_an_error_naming_file_design_and_a_suggestion(tmp_path):
-    path = scenario_with(tmp_path, "[acceptance.selective_ext]\nsoil_corelation_min = 0.5\n")
-    with pytest.raises(AcceptanceError, match=r"acceptance\.selective_ext: unknown limit"
-                       r" 'soil_corelation_min' \(did you mean 'soil_correlation_min'\?\)"):
+@pytest.mark.parametrize(("key", "suggestion"), [
+    ("soil_corelation_min", "'soil_correlation_min'"),
+    ("soil_lag_maxx", "'soil_lag_max'"),
+    ("soil_lag", "'soil_lag_min' or 'soil_lag_max'"),
+    ("we_rms_vs_naive_mx", "'we_rms_vs_naive_max'"),
+])
+def test_an_unknown_limit_is_an_error_naming_file_design_and_a_suggestion(tmp_path, key,
+                                                                          suggestion):
+    # the suggestion is a real limit name, never the unknown key itself
+    path = scenario_with(tmp_path, f"[acceptance.selective_ext]\n{key} = 0.5\n")
+    with pytest.raises(AcceptanceError) as info:
         acceptance_limits(str(path))
+    assert (f"{path}: acceptance.selective_ext: unknown limit '{key}' (did you mean"
+            f" {suggestion}?); expected SCORE_min or SCORE_max") in str(info.value)
 
 
 def test_a_scenario_without_limits_is_an_error_unless_asked_for(tmp_path, capsys):
