@@ -64,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
     for name in result.without_limits:
         print(f"SKIP  {name}: no acceptance limits (--allow-no-limits)")
     verdicts = result.verdicts
+    if args.junit:
+        write_atomic(args.junit, junit_xml(verdicts, result.without_limits))
     if not verdicts:
         print("no acceptance limits in: " + ", ".join(names))
         return 0
@@ -76,6 +78,4 @@ def run(args: argparse.Namespace) -> int:
         print(f"{mark}  {where}  {lim.score}_{lim.bound}: {detail}")
     failed = sum(not v.passed for v in verdicts)
     print(f"{len(verdicts) - failed} passed, {failed} failed")
-    if args.junit:
-        write_atomic(args.junit, junit_xml(verdicts))
     return 1 if failed else 0

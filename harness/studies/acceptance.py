@@ -23,6 +23,7 @@ from __future__ import annotations
 import difflib
 import math
 import xml.etree.ElementTree as ET
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -228,9 +229,18 @@ def run_acceptance(scenarios: list[str], out_dir: str | Path,
     return Acceptance(evaluate(limits, table), checked.without_limits)
 
 
-def junit_xml(verdicts: list[Verdict]) -> bytes:
-    """JUnit XML: a test suite per scenario, a test case per design and limit."""
+def junit_xml(verdicts: list[Verdict], skipped: Iterable[str] = ()) -> bytes:
+    """JUnit XML: a test suite per scenario, a test case per design and limit; a scenario of
+    ``skipped`` (no limits, ``--allow-no-limits``) a suite with one skipped case, so a CI job
+    finds the file and sees what was not checked."""
     root = ET.Element("testsuites", name="salient-seat acceptance")
+    for scenario in skipped:
+        name = Path(scenario).stem
+        suite = ET.SubElement(root, "testsuite", name=name, tests="1", failures="0",
+                              errors="0", skipped="1")
+        case = ET.SubElement(suite, "testcase", classname=name, name="acceptance limits")
+        ET.SubElement(case, "skipped", message="no [acceptance.DESIGN] limits"
+                      " (--allow-no-limits)")
     for scenario in dict.fromkeys(v.limit.scenario for v in verdicts):
         mine = [v for v in verdicts if v.limit.scenario == scenario]
         name = mine[0].limit.scenario_name

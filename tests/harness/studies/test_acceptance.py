@@ -213,3 +213,19 @@ def test_every_shipped_limit_passes(accepted):
     ratio = (rms(weighted(traces("selective_coupled_scaled")["seat_alpha"].to_numpy(), fs))
              / rms(weighted(traces("naive")["seat_alpha"].to_numpy(), fs)))
     assert ratio <= 1.0
+
+
+def test_skipped_scenarios_still_give_a_junit_file(tmp_path, capsys):
+    # a CI job that collects the JUnit file must find one, listing what was not checked
+    bare = scenario_with(tmp_path, "", name="no_limits")
+    junit = tmp_path / "junit.xml"
+    assert main(["accept", str(bare), "--allow-no-limits", "--junit", str(junit),
+                 "--out", str(tmp_path / "a")]) == 0
+    capsys.readouterr()
+    root = ET.parse(junit).getroot()
+    assert root.tag == "testsuites"
+    (suite,) = root.findall("testsuite")
+    assert (suite.get("name"), suite.get("tests"), suite.get("skipped")) == ("no_limits", "1",
+                                                                             "1")
+    assert suite.find("testcase/skipped").get("message").startswith("no [acceptance.DESIGN]")
+    assert root.findall(".//failure") == []
