@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from harness.signals import (
+    SignalFileError,
     finite_values,
     joint_columns,
     refuse_extra_joints,
@@ -78,7 +79,8 @@ def machine_states(
         )
     h = uniform_period(t, source)
     if len(t) < 16:
-        raise ValueError(f"{source}: need at least 16 samples to condition, got {len(t)}")
+        raise SignalFileError(f"{source}: need at least 16 samples to condition the joint"
+                              f" angles (or give dq and ddq columns), got {len(t)}")
     states = condition(q, h, pass_hz, stop_hz)
     design = lowpass_design(pass_hz, stop_hz, fs=1.0 / h)
     return MachineStates(

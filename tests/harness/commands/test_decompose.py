@@ -85,6 +85,9 @@ def test_without_derivatives_the_paper_conditioning_makes_them(tmp_path):
          "column 'q2': expected finite numbers, found nan at t = 0.035 s"),
         (lambda f: f.drop(columns=["dq1"]).assign(t=f.t.where(f.index != 50, f.t + 0.002)),
          "column 't': expected uniform sampling"),
+        (lambda f: f.drop(columns=["dq1"]).head(15),
+         "need at least 16 samples to condition the joint angles (or give dq and ddq columns),"
+         " got 15"),
     ],
 )
 def test_bad_signal_files_name_file_and_column(tmp_path, capsys, mutate, expected):
