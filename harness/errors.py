@@ -39,3 +39,8 @@ class OptionError(UserError):
     """A command-line option with a value that cannot be used."""
 
 
+class DestinationError(OptionError):
+    """A destination (a file or folder to write) that cannot be written or may not be replaced."""
+
+
+

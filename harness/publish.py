@@ -1,7 +1,12 @@
-"""Writing results: atomic files, PNG bytes of figures, Markdown and HTML tables.
+"""Writing results: destinations checked up front, atomic files and folders, PNG bytes of
+figures, Markdown and HTML tables.
 
-Every result file goes through :func:`write_atomic` (a temporary file in the same folder, then a
-rename), so a reader never sees half a file and a failure leaves the previous one in place.
+Every command checks its destinations before any work (:func:`check_folder_destination`,
+:func:`check_file_destination`), so a destination that cannot be
+written is one :class:`~harness.errors.DestinationError` naming the option, the path and what
+was expected. Every result file goes through :func:`write_atomic` (a temporary file in the same
+folder, then a rename), so a reader never sees half a file and a failure leaves the previous
+one in place.
 """
 
 from __future__ import annotations
@@ -13,6 +18,8 @@ import os
 import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+from harness.errors import DestinationError
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -45,6 +52,71 @@ def write_atomic(path: str | Path, data: bytes) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def _nearest_existing(path: Path) -> Path:
+    """``path`` itself when it exists (a dangling link counts), else its nearest ancestor that
+    does."""
+    path = path.absolute()
+    return next(p for p in (path, *path.parents) if p.exists() or p.is_symlink())
+
+
+def _cannot_create_in(folder: Path) -> str | None:
+    """Why nothing can be created in the existing folder ``folder``, or None when it can.
+
+    The permission bits first, then a real try (an empty folder made and removed at once),
+    which also finds what the bits do not show: a read-only mount, ``/proc``, a user (root)
+    the bits do not apply to."""
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return "no permission to write there"
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".salient-seat-probe-", dir=folder))
+    except OSError as exc:
+        return exc.strerror or type(exc).__name__
+    return None
+
+
+def check_creatable(path: Path, option: str, in_parent: bool = False) -> None:
+    """Raise a :class:`DestinationError` unless ``path`` (when it exists) or its nearest
+    existing ancestor is a folder one can create files in; ``in_parent``: start from ``path``'s
+    folder (``path`` is made or replaced by a rename there)."""
+    ancestor = _nearest_existing(path.parent if in_parent else path)
+    if not ancestor.is_dir():
+        raise DestinationError(f"{option} {path}: {ancestor} is a file, not a folder, so"
+                               f" nothing can be written under it; expected a path in a folder")
+    why = _cannot_create_in(ancestor)
+    if why:
+        raise DestinationError(f"{option} {path}: cannot write in {ancestor} ({why}); expected"
+                               " a path in a folder you can write")
+
+
+def check_folder_destination(path: str | Path, option: str) -> Path:
+    """``path`` as a folder a command writes into: an existing folder it can write, or a new
+    one whose nearest existing ancestor is a folder it can write."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise DestinationError(f"{option} {path}: is a file; expected a folder (an existing"
+                               " one or a new name)")
+    check_creatable(path, option)
+    return path
+
+
+def check_file_destination(path: str | Path, option: str) -> Path:
+    """``path`` as a file a command writes (atomically, so an existing file is replaced): not a
+    folder, in a folder that exists or can be made and can be written."""
+    path = Path(path)
+    if path.is_dir():
+        raise DestinationError(f"{option} {path}: is a folder; expected a file name")
+    check_creatable(path, option, in_parent=True)
+    return path
+
+
+def same_file(first: str | Path, second: str | Path) -> bool:
+    """True when both paths name one existing file (also through a link or a hard link)."""
+    try:
+        return os.path.samefile(first, second)
+    except OSError:
+        return False
 
 
 def png_bytes(figure: Figure, dpi: int = 110) -> bytes:

@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from harness.errors import RunDirectoryError
-from harness.publish import current_umask
+from harness.publish import check_creatable, current_umask
 from harness.signals import SignalFileError, finite_values, uniform_period
 from models.machine import (
     DEFAULT_MACHINE,
@@ -109,12 +109,13 @@ def _refuse(out: Path, why: str) -> RunDirectoryError:
                              " choose another --out)")
 
 
-def check_destination(out_dir: str | Path) -> Path:
+def check_destination(out_dir: str | Path, option: str = "--out") -> Path:
     """``out_dir`` as a run destination, or a :class:`RunDirectoryError` that says why not.
 
     A run may create a new folder or replace an earlier run directory that holds only what a
     run writes; it never replaces a file, a link, a folder of anything else, the current folder
-    or one of its parents, and this check touches nothing."""
+    or one of its parents, and this check leaves nothing behind. A folder it cannot be written
+    in is a :class:`~harness.errors.DestinationError` naming ``option``."""
     out = Path(out_dir)
     if out.name in ("", ".", "..") or out.resolve() == out.resolve().parent:
         raise RunDirectoryError(
@@ -135,11 +136,7 @@ def check_destination(out_dir: str | Path) -> Path:
         if foreign:
             raise _refuse(out, f"run directory also holds {', '.join(foreign[:3])}, which a"
                           " run did not write")
-    parent = next(p for p in out.absolute().parents if p.exists())
-    if not parent.is_dir():
-        raise RunDirectoryError(f"{out}: {parent} is a file, not a folder")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise RunDirectoryError(f"{out}: no permission to write in {parent}")
+    check_creatable(out, option, in_parent=True)
     return out
 
 

@@ -31,7 +31,9 @@ def joint_columns(prefix: str, n: int) -> list[str]:
     return [f"{prefix}{k}" for k in range(1, n + 1)]
 
 
-def _format(path: Path) -> str:
+def table_format(path: Path) -> str:
+    """The table format of ``path`` by its suffix (``.csv`` or ``.parquet``), or a
+    :class:`SignalFileError`."""
     suffix = path.suffix.lower()
     if suffix not in SUFFIXES:
         raise SignalFileError(
@@ -43,7 +45,7 @@ def _format(path: Path) -> str:
 def read_signals(path: str | Path) -> pd.DataFrame:
     """Read a signal table (CSV or Parquet, chosen by the file's suffix)."""
     path = Path(path)
-    suffix = _format(path)
+    suffix = table_format(path)
     if not path.exists():
         raise SignalFileError(f"{path}: no such signal file")
     try:
@@ -55,7 +57,7 @@ def read_signals(path: str | Path) -> pd.DataFrame:
 def write_table(frame: pd.DataFrame, path: str | Path) -> Path:
     """Write ``frame`` to CSV or Parquet atomically (temp file in the same folder, then rename)."""
     path = Path(path)
-    suffix = _format(path)
+    suffix = table_format(path)
     fd, tmp = atomic_target(path)
     os.close(fd)
     try:

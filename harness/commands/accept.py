@@ -51,10 +51,13 @@ def _conditioning(text: str | None) -> tuple[float, float]:
 
 def run(args: argparse.Namespace) -> int:
     from harness.errors import AcceptanceError
-    from harness.publish import write_atomic
+    from harness.publish import check_file_destination, check_folder_destination, write_atomic
     from harness.scenario import scenario_names
     from harness.studies.acceptance import acceptance_limits, junit_xml, run_acceptance
 
+    check_folder_destination(args.out, "--out")
+    if args.junit:
+        check_file_destination(args.junit, "--junit")
     conditioning = _conditioning(args.conditioning)
     names = args.scenarios or [n for n in scenario_names() if acceptance_limits(n)]
     if not names:

@@ -158,9 +158,11 @@ def cases_of(args: argparse.Namespace) -> list[Case]:
 def run(args: argparse.Namespace) -> int:
     import pandas as pd
 
+    from harness.publish import check_folder_destination
     from harness.report.bench_report import write_bench_outputs
     from harness.studies.bench import run_sweep
 
+    check_folder_destination(args.out, "--out")
     cases = cases_of(args)
 
     def progress(done: int, total: int) -> None:

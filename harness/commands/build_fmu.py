@@ -41,6 +41,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def check_destinations(out: Path, units: list[str], versions: list[int], bundle: bool) -> None:
+    """Refuse, before anything is built, an ``--out`` that is not a folder one can write, an
+    FMU's place in it taken by a folder, or a bundle folder that is a file."""
+    from harness.publish import check_file_destination, check_folder_destination
+    from models.fmu.build import fmu_filename
+
+    check_folder_destination(out, "--out")
+    for identifier in units:
+        for fmi_version in versions:
+            check_file_destination(out / fmu_filename(identifier, fmi_version), "--out")
+    if bundle:
+        check_folder_destination(out / "bundle", "--out")
+
+
 def run(args: argparse.Namespace) -> int:
     from harness.errors import OptionError
     from harness.simulation.runner import fmi_version_of
@@ -57,12 +71,14 @@ def run(args: argparse.Namespace) -> int:
     versions = [fmi_version_of("fmu", v) for v in args.fmi_versions or ()] or FMI_VERSIONS
     if args.bundle and 2 not in versions:
         raise OptionError("--bundle needs the FMI 2.0 FMUs (add --fmi-version 2)")
+    units = args.unit or list(UNITS)
+    check_destinations(args.out, units, versions, args.bundle)
     if windows_compiler() is None:
         print(f"note: {WINDOWS_COMPILER} not found, so the FMUs are built without their"
               " Windows binary (install Debian's gcc-mingw-w64-x86-64 to add it)")
     machine = load_machine(args.machine or DEFAULT_MACHINE)
     built = {}
-    for identifier in args.unit or list(UNITS):
+    for identifier in units:
         model = unit_model(identifier, machine)
         built[identifier] = model
         for fmi_version in versions:

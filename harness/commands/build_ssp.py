@@ -41,6 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from harness.designs import DEFAULT_DESIGNS, load_designs, select_design
+    from harness.publish import check_file_destination, check_folder_destination
     from harness.scenario import load_scenario
     from harness.ssp_loop import NAME, SEAT, loop_system
     from models.fmu.build import ensure_fmu
@@ -48,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
     from models.fmu.ssp import write_ssp
     from models.machine import load_machine
 
+    check_folder_destination(args.out, "--out")
+    target = check_file_destination(args.out / f"{NAME}.ssp", "--out")
     machine = load_machine(args.machine) if args.machine is not None else None
     scenario = load_scenario(args.scenario, machine)
     machine = scenario.machine
@@ -57,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     designs = load_designs(seat, designs_file)
     fmus = {name: ensure_fmu(unit_model(name, machine)) for name in ("ExcavatorPlant", SEAT)}
     system = loop_system(scenario, designs, args.design, fmus["ExcavatorPlant"], fmus[SEAT])
-    path = write_ssp(system, args.out / f"{NAME}.ssp")
+    path = write_ssp(system, target)
     print(f"{path}: {len(system.components)} FMUs, {len(system.links)} connections,"
           f" {len(system.parameter_sets)} parameter sets ({len(designs)} designs); valid"
           " against the SSP 1.0 schema")

@@ -29,12 +29,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from harness.decomposition_table import decomposition_table
     from harness.designs import check_parameters
-    from harness.errors import OptionError
-    from harness.signals import read_signals, sampling_rate, write_table
+    from harness.errors import DestinationError, OptionError
+    from harness.publish import check_file_destination, same_file
+    from harness.signals import read_signals, sampling_rate, table_format, write_table
     from models.conditioning.offline import PAPER_PASS_HZ, PAPER_STOP_HZ
     from models.fmu.registry import unit_model
     from models.machine import DEFAULT_MACHINE, load_machine
 
+    check_file_destination(args.output, "--output")
+    table_format(args.output)
+    if same_file(args.input, args.output):
+        raise DestinationError(f"--output {args.output}: is the --input file {args.input};"
+                               " expected another file (it would replace its own input)")
     machine = load_machine(args.machine or DEFAULT_MACHINE)
     pass_hz = PAPER_PASS_HZ if args.pass_hz is None else args.pass_hz
     stop_hz = PAPER_STOP_HZ if args.stop_hz is None else args.stop_hz

@@ -32,19 +32,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def check_destinations(out: Path) -> None:
+    """Refuse, before anything runs, an ``--out`` main may not write: a file, one it cannot
+    write in, or a run or table in it that may not be replaced."""
+    from harness.publish import check_file_destination, check_folder_destination
+    from harness.runs import check_destination
+
+    check_folder_destination(out, "--out")
+    check_destination(out / "run")
+    check_file_destination(out / "decomposition.parquet", "--out")
+    check_folder_destination(out / "report", "--out")
+
+
 def run(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from harness.decomposition_table import decomposition_table
     from harness.designs import DEFAULT_DESIGNS, select_design
     from harness.report.run_report import build_report
-    from harness.runs import check_destination, write_run
+    from harness.runs import write_run
     from harness.scenario import load_scenario
     from harness.signals import seat_input_columns, write_table
     from harness.simulation.runner import fmi_version_of, run_scenario
     from models.fmu.registry import unit_model
 
-    check_destination(args.out / "run")
+    check_destinations(args.out)
     fmi_version_of("fmu", args.fmi_version)
     scenario = load_scenario(args.scenario)
     machine = scenario.machine

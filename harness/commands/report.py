@@ -26,16 +26,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from harness.publish import check_folder_destination
     from harness.report.bench_report import write_bench_outputs
     from harness.report.run_report import build_report
     from harness.studies.bench import bench_table, is_bench_directory
 
     if is_bench_directory(args.run_dir):
-        out = args.out or args.run_dir
+        out = check_folder_destination(args.out or args.run_dir, "--out")
         summary = write_bench_outputs(bench_table(args.run_dir), out)
         print(f"wrote {out / 'bench.md'} and bench.html, summary.csv ({len(summary)} designs"
               " ranked per conditioning), figures/")
         return 0
+    check_folder_destination(args.out or args.run_dir / "report", "--out")
     path = build_report(args.run_dir, args.out, paper_sign=args.paper_sign)
     print(f"wrote {path} and {path.with_suffix('.html').name}, metrics.csv, figures/")
     return 0

@@ -99,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
     from fmpy import extract
 
     from harness.errors import OptionError
-    from harness.publish import write_atomic
+    from harness.publish import check_file_destination, write_atomic
     from harness.studies.soak import FmuBinary, compile_tool, soak
     from models.fmu.build import ensure_fmu
     from models.fmu.registry import unit_model
@@ -107,6 +107,8 @@ def run(args: argparse.Namespace) -> int:
 
     if not (args.hours > 0 and args.every >= 1 and args.chunk >= 1):
         raise OptionError("--hours, --every and --chunk must be positive")
+    if args.json:
+        check_file_destination(args.json, "--json")
     model = unit_model("SalientSeat", load_machine())
     fmu = ensure_fmu(model)
     steps = round(args.hours * 3600.0 / model.step_size)

@@ -10,9 +10,10 @@ from pathlib import Path
 
 import pytest
 
-from harness.errors import RunDirectoryError
+from harness.errors import DestinationError, RunDirectoryError
 from harness.runs import Run, check_destination, read_run, write_run
 from models.machine import load_machine
+from tests.helpers.files import tree
 from tests.helpers.synthetic_run import synthetic_signals
 from tests.helpers.synthetic_run import write_run as write_synthetic_run
 
@@ -41,20 +42,6 @@ def small_run(duration: float = 1.0) -> Run:
     events = pd.DataFrame({"kind": ["dump"], "t_start": [0.25], "t_end": [0.5]})
     return Run(synthetic_signals(duration), events, load_machine(),
                {"scenario": "synthetic", "design": "paper", "dt": 0.005})
-
-
-def tree(root: Path) -> dict[str, object]:
-    """Every entry under ``root``: links by target, files by content, folders by name."""
-    out: dict[str, object] = {}
-    for path in sorted(root.rglob("*")):
-        key = str(path.relative_to(root))
-        if path.is_symlink():
-            out[key] = ("link", os.readlink(path))
-        elif path.is_file():
-            out[key] = path.read_bytes()
-        else:
-            out[key] = "folder"
-    return out
 
 
 def _earlier_run(tmp: Path) -> Path:
@@ -106,6 +93,7 @@ def _under_a_file(tmp: Path) -> Path:
     (_run_with_notes, "run directory also holds notes.txt"),
     (_foreign_run_json, "is not a run directory"),
     (_under_a_file, "log.csv is a file, not a folder"),
+    (lambda tmp: Path("/proc/run"), "cannot write in /proc"),  # not even root can
     (lambda tmp: Path("."), "a run needs a folder of its own"),
     (lambda tmp: Path(".."), "a run needs a folder of its own"),
     (lambda tmp: Path("/"), "a run needs a folder of its own"),
@@ -118,7 +106,7 @@ def test_destinations_a_run_may_not_replace_are_refused_and_left_alone(tmp_path,
     monkeypatch.chdir(tmp_path)
     destination = make(tmp_path)
     before = tree(tmp_path)
-    with pytest.raises(RunDirectoryError) as info:
+    with pytest.raises((RunDirectoryError, DestinationError)) as info:
         write_run(small_run(), destination)
     assert str(destination) in str(info.value) and expected in str(info.value), info.value
     assert tree(tmp_path) == before

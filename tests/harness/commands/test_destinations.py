@@ -1,0 +1,107 @@
+"""Every command checks its destinations before any work: a file where a folder is expected,
+a folder where a file is, a path under a file, a folder nothing can be written in; each is one
+line naming the option and the path, exit status 2, nothing run and nothing written."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+import harness.simulation.runner as runner
+import harness.studies.acceptance as acceptance
+import harness.studies.bench as bench
+import models.fmu.build as build
+from harness.cli import main
+from tests.helpers.files import tree
+from tests.helpers.synthetic_run import write_run
+
+
+def _never(*_args, **_kwargs):
+    pytest.fail("the command started its work before refusing its destination")
+
+
+@pytest.fixture
+def place(tmp_path, monkeypatch):
+    """The test's folder as the current one, with a file ``afile``, a folder ``adir``, a run
+    ``run`` and a signal file ``sig.csv``; the commands' work replaced by a failure."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("mine")
+    (tmp_path / "adir").mkdir()
+    (tmp_path / "adir" / "SalientSeat.fmu").mkdir()  # a folder where an FMU would go
+    write_run(tmp_path / "run")
+    (tmp_path / "sig.csv").write_text("t,q1,q2,q3,q4\n0,0,0,0,0\n")
+    for module, name in ((runner, "run_scenario"), (bench, "run_sweep"),
+                         (acceptance, "run_acceptance"), (build, "ensure_fmu")):
+        monkeypatch.setattr(module, name, _never)
+    return tmp_path
+
+
+CASES = [
+    (["report", "run", "--out", "afile"], "--out afile: is a file"),
+    (["report", "run", "--out", "afile/sub"], "--out afile/sub: "),
+    (["bench", "bucket_impact", "--out", "afile"], "--out afile: is a file"),
+    (["bench", "bucket_impact", "--out", "afile/sub"], "--out afile/sub: "),
+    (["accept", "bucket_impact", "--junit", "afile/j.xml"], "--junit afile/j.xml: "),
+    (["accept", "bucket_impact", "--junit", "adir"], "--junit adir: is a folder"),
+    (["accept", "bucket_impact", "--out", "afile"], "--out afile: is a file"),
+    (["build-fmu", "--out", "afile"], "--out afile: is a file"),
+    (["build-fmu", "--out", "adir"], "--out adir/SalientSeat.fmu: is a folder"),
+    (["build-ssp", "--out", "afile"], "--out afile: is a file"),
+    (["build-ssp", "--out", "afile/sub"], "--out afile/sub: "),
+    (["soak", "--hours", "0.01", "--json", "afile/x.json"], "--json afile/x.json: "),
+    (["soak", "--hours", "0.01", "--json", "adir"], "--json adir: is a folder"),
+    (["run", "bucket_impact", "--out", "/proc/xx"], "--out /proc/xx: cannot write in /proc"),
+    (["main", "--out", "afile"], "--out afile: is a file"),
+    (["main", "--out", "afile/sub"], "--out afile/sub: "),
+    (["main", "--out", "/proc/xx"], "--out /proc/xx: cannot write in /proc"),
+    (["decompose", "--input", "sig.csv", "--output", "adir"], "--output adir: is a folder"),
+    (["decompose", "--input", "sig.csv", "--output", "afile/o.csv"], "--output afile/o.csv: "),
+]
+
+
+@pytest.mark.parametrize(("arguments", "expected"), CASES, ids=[" ".join(c[0]) for c in CASES])
+def test_a_bad_destination_is_one_line_before_any_work(place, capsys, arguments, expected):
+    before = tree(place)
+    assert main(arguments) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"salient-seat {arguments[0]}: error: {expected}"), err
+    assert len(err.splitlines()) == 1, err
+    assert tree(place) == before
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes in read-only folders")
+@pytest.mark.parametrize("arguments", [
+    ["report", "run", "--out", "locked/report"],
+    ["bench", "bucket_impact", "--out", "locked/bench"],
+    ["accept", "bucket_impact", "--junit", "locked/j.xml"],
+    ["build-ssp", "--out", "locked"],
+    ["soak", "--hours", "0.01", "--json", "locked/x.json"],
+    ["main", "--out", "locked/main"],
+])
+def test_a_read_only_destination_is_refused_before_any_work(place, capsys, arguments):
+    locked = place / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    try:
+        assert main(arguments) == 2
+        assert "no permission to write there" in capsys.readouterr().err
+    finally:
+        locked.chmod(0o755)
+    assert list(locked.iterdir()) == []
+
+
+@pytest.mark.parametrize("link", ["same", "symlink", "hardlink"])
+def test_decompose_refuses_to_write_over_its_input(place, capsys, link):
+    output = {"same": Path("sig.csv"), "symlink": Path("adir/alias.csv"),
+              "hardlink": Path("adir/hard.csv")}[link]
+    if link == "symlink":
+        output.symlink_to(place / "sig.csv")
+    elif link == "hardlink":
+        os.link("sig.csv", output)
+    before = tree(place)
+    assert main(["decompose", "--input", "sig.csv", "--output", str(output)]) == 2
+    err = capsys.readouterr().err
+    assert f"--output {output}: is the --input file sig.csv" in err, err
+    assert tree(place) == before
