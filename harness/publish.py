@@ -2,20 +2,25 @@
 figures, Markdown and HTML tables.
 
 Every command checks its destinations before any work (:func:`check_folder_destination`,
-:func:`check_file_destination`), so a destination that cannot be
+:func:`check_file_destination`, :func:`check_owned_folder`), so a destination that cannot be
 written is one :class:`~harness.errors.DestinationError` naming the option, the path and what
 was expected. Every result file goes through :func:`write_atomic` (a temporary file in the same
 folder, then a rename), so a reader never sees half a file and a failure leaves the previous
-one in place.
+one in place; a result that is a whole folder goes through :func:`publish_folder` the same way.
 """
 
 from __future__ import annotations
 
+import contextlib
 import html
 import io
+import json
 import math
 import os
+import shutil
+import signal
 import tempfile
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -117,6 +122,103 @@ def same_file(first: str | Path, second: str | Path) -> bool:
         return os.path.samefile(first, second)
     except OSError:
         return False
+
+
+#: The file that marks a folder a command wrote as a whole (and so may replace).
+MARKER = ".salient-seat"
+
+
+def marker_kind(folder: Path) -> str | None:
+    """What wrote ``folder`` (the ``kind`` :func:`mark_folder` gave), or None."""
+    try:
+        mark = json.loads((folder / MARKER).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    return mark.get("kind") if isinstance(mark, dict) else None
+
+
+def mark_folder(folder: Path, kind: str) -> None:
+    """Mark ``folder`` as written by the command ``kind`` (:func:`check_owned_folder`)."""
+    write_atomic(folder / MARKER, (json.dumps({"kind": kind, "written_by":
+                                               f"salient-seat {kind}"}) + "\n").encode())
+
+
+def _refuse(path: Path, option: str, why: str) -> DestinationError:
+    return DestinationError(f"{option} {path}: {why}; refusing to replace it (nothing was"
+                            f" changed; choose another {option})")
+
+
+def check_owned_folder(path: str | Path, option: str, kind: str, entries: frozenset[str],
+                       written_before: Callable[[Path], bool] | None = None) -> Path:
+    """``path`` as a folder the command ``kind`` writes as a whole: a new or empty folder, or
+    one it wrote itself (marked by :func:`mark_folder`, or, for what it wrote before it marked
+    its folders, one ``written_before`` recognises) holding nothing but ``entries``. It never
+    replaces a file, a link or a folder of anything else; this check leaves nothing behind."""
+    path = Path(path)
+    if path.name in ("", ".", ".."):
+        raise DestinationError(f"{option} {path}: expected a folder of its own; give a new"
+                               f" folder name, e.g. {path / kind}")
+    if path.is_symlink():
+        raise _refuse(path, option, f"is a symbolic link (to {os.readlink(path)})")
+    if path.exists() and not path.is_dir():
+        raise _refuse(path, option, f"is a file, not a {kind} folder")
+    if path.is_dir() and any(path.iterdir()):
+        if marker_kind(path) != kind and not (written_before and written_before(path)):
+            raise _refuse(path, option, f"folder exists and is not a {kind} folder"
+                          f" (no {MARKER} written by salient-seat {kind})")
+        foreign = sorted(p.name for p in path.iterdir() if p.name not in entries | {MARKER})
+        if foreign:
+            raise _refuse(path, option, f"{kind} folder also holds {', '.join(foreign[:3])},"
+                          f" which salient-seat {kind} did not write")
+    check_creatable(path, option, in_parent=True)
+    return path
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back (delivered when the block ends), where the OS can."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def _swap_in(new: Path, out: Path) -> None:
+    """Put the folder ``new`` at ``out``, replacing an earlier ``out``: two renames, with
+    Ctrl-C and SIGTERM held back between them, and the earlier folder put back on an error."""
+    with _signals_held():
+        if not out.exists():
+            new.rename(out)
+            return
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
+        out.rename(old)
+        try:
+            new.rename(out)
+        except BaseException:
+            old.rename(out)
+            raise
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def publish_folder(out: Path, fill: Callable[[Path], None]) -> Path:
+    """Write the folder ``out`` as a whole: ``fill`` writes into a temporary sibling, which then
+    takes ``out``'s place, so an interruption leaves the earlier ``out`` or none, never part of
+    one. The folder gets the permissions the user's umask gives."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        os.chmod(tmp, 0o777 & ~current_umask())
+        fill(tmp)
+        _swap_in(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
 
 
 def png_bytes(figure: Figure, dpi: int = 110) -> bytes:

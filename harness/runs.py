@@ -20,8 +20,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
-import tempfile
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -31,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from harness.errors import RunDirectoryError
-from harness.publish import check_creatable, current_umask
+from harness.publish import check_creatable, publish_folder
 from harness.signals import SignalFileError, finite_values, uniform_period
 from models.machine import (
     DEFAULT_MACHINE,
@@ -143,33 +141,18 @@ def check_destination(out_dir: str | Path, option: str = "--out") -> Path:
 def write_run(run: Run, out_dir: str | Path) -> Path:
     """Write ``run`` to ``out_dir`` (a new folder, or replacing an earlier run); return it.
 
-    The folder is created with the permissions the user's umask gives."""
+    The folder is written whole beside its destination and renamed into place
+    (:func:`harness.publish.publish_folder`), with the permissions the user's umask gives."""
     out_dir = check_destination(out_dir)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    try:
-        os.chmod(tmp, 0o777 & ~current_umask())
+
+    def fill(tmp: Path) -> None:
         run.signals.to_parquet(tmp / SIGNALS, index=False)
         run.events.to_csv(tmp / EVENTS, index=False)
         meta = {"machine": run.machine.source, "n": run.machine.n} | run.meta
         meta |= machine_record(run.machine)
         (tmp / META).write_text(json.dumps(meta, indent=2, default=str) + "\n")
-        if out_dir.exists():
-            old = out_dir.with_name(f".{out_dir.name}.old")
-            shutil.rmtree(old, ignore_errors=True)
-            out_dir.rename(old)
-            try:
-                tmp.rename(out_dir)
-            except BaseException:
-                old.rename(out_dir)  # the earlier run stays where it was
-                raise
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            tmp.rename(out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out_dir
+
+    return publish_folder(out_dir, fill)
 
 
 def _read_json(path: Path) -> dict[str, Any]:

@@ -32,16 +32,30 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+#: What ``main`` writes into its folder (besides its mark).
+MAIN_ENTRIES = frozenset({"run", "decomposition.parquet", "report"})
+
+
+def _unmarked_main_folder(folder: Path) -> bool:
+    """True for a folder ``main`` wrote before it marked its folders: its ``run`` a run's."""
+    from harness.runs import is_run_directory
+
+    return is_run_directory(folder / "run")
+
+
 def check_destinations(out: Path) -> None:
-    """Refuse, before anything runs, an ``--out`` main may not write: a file, one it cannot
-    write in, or a run or table in it that may not be replaced."""
-    from harness.publish import check_file_destination, check_folder_destination
+    """Refuse, before anything runs, an ``--out`` main may not write: a file, a folder it did
+    not write (or holding more than it writes), one it cannot write in, or a run, table or
+    report in it that may not be replaced."""
+    from harness.publish import check_file_destination, check_folder_destination, check_owned_folder
+    from harness.report.run_report import check_report_destination
     from harness.runs import check_destination
 
+    check_owned_folder(out, "--out", "main", MAIN_ENTRIES, _unmarked_main_folder)
     check_folder_destination(out, "--out")
     check_destination(out / "run")
     check_file_destination(out / "decomposition.parquet", "--out")
-    check_folder_destination(out / "report", "--out")
+    check_report_destination(out / "report")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
 
     from harness.decomposition_table import decomposition_table
     from harness.designs import DEFAULT_DESIGNS, select_design
+    from harness.publish import mark_folder
     from harness.report.run_report import build_report
     from harness.runs import write_run
     from harness.scenario import load_scenario
@@ -62,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
     machine = scenario.machine
     design = select_design(unit_model("SalientSeat", machine), args.design, DEFAULT_DESIGNS)
     result = run_scenario(scenario, design, backend="fmu", fmi_version=args.fmi_version)
+    args.out.mkdir(parents=True, exist_ok=True)
+    mark_folder(args.out, "main")
     run_dir = write_run(result, args.out / "run")
     events = ", ".join(f"{r.kind} {r.t_start:g}–{r.t_end:g} s"
                        for r in result.events.itertuples())

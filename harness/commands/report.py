@@ -19,7 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("run_dir", type=Path, metavar="DIR", help="run directory or benchmark folder")
     p.add_argument("--out", type=Path, default=None,
-                   help="output folder (default: RUN_DIR/report, or the benchmark folder)")
+                   help="output folder (default: RUN_DIR/report, or the benchmark folder); a"
+                   " run's report replaces only a report folder written earlier")
     p.add_argument("--paper-sign", action="store_true",
                    help="draw torques clockwise-positive, as the paper counts them")
     p.set_defaults(func=run)
@@ -37,7 +38,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {out / 'bench.md'} and bench.html, summary.csv ({len(summary)} designs"
               " ranked per conditioning), figures/")
         return 0
-    check_folder_destination(args.out or args.run_dir / "report", "--out")
     path = build_report(args.run_dir, args.out, paper_sign=args.paper_sign)
     print(f"wrote {path} and {path.with_suffix('.html').name}, metrics.csv, figures/")
     return 0

@@ -9,8 +9,9 @@ machine, quasi-static and biodynamic (Fig. 6), the seat command next to the soil
 acceleration ``true_ddq1_soil`` with its feel scores (harness/README.md, Benchmarks), and per
 similarity pair the normalised CWT maps, their product S with the events and the cone of
 influence marked, and S's 0–6 Hz profile (log scale: peaks count against their own
-neighbourhood) with the detected peaks (Fig. 8). Every file is written atomically (temporary
-file in the same folder, then rename).
+neighbourhood) with the detected peaks (Fig. 8). The report is written whole into a temporary
+folder beside its destination and renamed into place (:func:`harness.publish.publish_folder`);
+it replaces only a report folder written earlier (:func:`check_report_destination`).
 """
 
 from __future__ import annotations
@@ -26,10 +27,13 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from harness.publish import (
+    check_owned_folder,
     format_value,
     html_table,
+    mark_folder,
     markdown_table,
     png_bytes,
+    publish_folder,
     write_atomic,
 )
 from harness.report.study import STUDY_COLUMNS, plant_readings, study_rows
@@ -350,16 +354,49 @@ def _why_different(meta: dict) -> str:
             " depends on how much of tau1 the bucket force carries in this particular cycle.")
 
 
+#: What a report folder holds (besides the mark of :func:`harness.publish.mark_folder`).
+REPORT_ENTRIES = frozenset({"report.md", "report.html", "metrics.csv", "study.csv", "figures"})
+
+
+#: How every report.md begins.
+TITLE = "# salient-seat report: "
+
+
+def _unmarked_report(folder: Path) -> bool:
+    """True for a report folder written before report folders were marked."""
+    try:
+        with (folder / "report.md").open(encoding="utf-8") as text:
+            return text.readline().startswith(TITLE) and (folder / "metrics.csv").is_file()
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+def check_report_destination(out: str | Path, option: str = "--out") -> Path:
+    """``out`` as a report folder: a new or empty folder or a report folder written earlier,
+    never a folder of anything else (:func:`harness.publish.check_owned_folder`)."""
+    return check_owned_folder(out, option, "report", REPORT_ENTRIES, _unmarked_report)
+
+
 def build_report(run_dir: str | Path, out_dir: str | Path | None = None,
                  paper_sign: bool = False) -> Path:
     """Score a run directory and write the report into ``out_dir`` (default RUN_DIR/report).
 
     ``paper_sign`` draws the torques clockwise-positive, the paper's convention (labelled);
-    the scores are sign-invariant. Returns the path of ``report.md``.
+    the scores are sign-invariant. The report is written whole in a temporary folder beside
+    ``out_dir`` and then takes its place, so an interruption leaves the earlier report or none.
+    Returns the path of ``report.md``.
     """
     run = read_run(run_dir)
-    out = Path(out_dir) if out_dir is not None else run.directory / "report"
+    out = check_report_destination(Path(out_dir) if out_dir is not None
+                                   else run.directory / "report")
     scores = score_run(run)
+    publish_folder(out, lambda folder: _write_report(folder, run, scores, paper_sign))
+    return out / "report.md"
+
+
+def _write_report(out: Path, run: Run, scores: Scores, paper_sign: bool) -> None:
+    """Every file of the report of ``run`` into the folder ``out``, marked as a report."""
+    mark_folder(out, "report")
     figures_dir = out / "figures"
     written: list[tuple[str, str]] = []
     notes = list(scores.notes)
@@ -400,7 +437,7 @@ def build_report(run_dir: str | Path, out_dir: str | Path | None = None,
     metric_header = ["group", "metric", "signal", "value", "unit", "description"]
     why = _why_different(meta)
     title = report_title(run)
-    md = [f"# salient-seat report: {title}", "", markdown_table(["", ""], info), "",
+    md = [f"{TITLE}{title}", "", markdown_table(["", ""], info), "",
           "## Against the study", "", markdown_table(list(STUDY_COLUMNS), paper), "",
           why, "", "## Metrics", "", markdown_table(metric_header, metrics), ""]
     if notes:
@@ -428,4 +465,3 @@ def build_report(run_dir: str | Path, out_dir: str | Path | None = None,
                   f"<figcaption>{html.escape(caption)}</figcaption></figure>"]
     parts += ["</body></html>"]
     write_atomic(out / "report.html", "\n".join(parts).encode("utf-8"))
-    return out / "report.md"

@@ -1,6 +1,7 @@
-"""Destinations checked before any work: a file where a folder is expected (and the reverse),
-a path under a file and a folder nothing can be written in are each one DestinationError
-naming the option and the path."""
+"""Destinations checked before any work and folders published whole: a file where a folder is
+expected (and the reverse), a path under a file, a folder nothing can be written in, and a
+folder of someone else's are each one DestinationError naming the option and the path; an
+interrupted folder leaves the earlier one as it was."""
 
 from __future__ import annotations
 
@@ -11,8 +12,12 @@ import pytest
 
 from harness.errors import DestinationError
 from harness.publish import (
+    MARKER,
     check_file_destination,
     check_folder_destination,
+    check_owned_folder,
+    mark_folder,
+    publish_folder,
     same_file,
 )
 from tests.helpers.files import tree
@@ -89,3 +94,51 @@ def test_same_file_sees_links_and_hard_links(place):
     assert same_file(place / "afile", place / "link")
     assert same_file(place / "hard", place / "afile")
     assert not same_file(place / "afile", place / "absent")
+
+
+ENTRIES = frozenset({"a.txt", "figures"})
+
+
+def test_an_owned_folder_is_replaced_only_when_the_command_wrote_it(place):
+    mine = place / "mine"
+    mine.mkdir()
+    (mine / "a.txt").write_text("the user's")
+    before = tree(place)
+    with pytest.raises(DestinationError, match=r"is not a report folder.*refusing to replace"):
+        check_owned_folder(mine, "--out", "report", ENTRIES)
+    mark_folder(mine, "main")
+    with pytest.raises(DestinationError, match="is not a report folder"):
+        check_owned_folder(mine, "--out", "report", ENTRIES)  # another command's folder
+    (mine / MARKER).unlink()
+    assert tree(place) == before
+    written = publish_folder(place / "out", lambda f: mark_folder(f, "report"))
+    assert check_owned_folder(written, "--out", "report", ENTRIES) == written
+    (written / "notes.txt").write_text("mine")
+    with pytest.raises(DestinationError, match=r"also holds notes\.txt"):
+        check_owned_folder(written, "--out", "report", ENTRIES)
+    with pytest.raises(DestinationError, match="is a file, not a report folder"):
+        check_owned_folder(place / "afile", "--out", "report", ENTRIES)
+
+
+def _fill(text: str, fail_after: int | None = None):
+    def fill(folder: Path) -> None:
+        mark_folder(folder, "report")
+        for k in range(3):
+            if k == fail_after:
+                raise KeyboardInterrupt
+            (folder / f"{k}.txt").write_text(text)
+    return fill
+
+
+def test_an_interrupted_folder_leaves_the_earlier_one_or_none(place):
+    with pytest.raises(KeyboardInterrupt):
+        publish_folder(place / "out", _fill("new", fail_after=2))
+    assert sorted(p.name for p in place.iterdir()) == ["adir", "afile"]
+    publish_folder(place / "out", _fill("old"))
+    before = tree(place)
+    with pytest.raises(KeyboardInterrupt):
+        publish_folder(place / "out", _fill("new", fail_after=1))
+    assert tree(place) == before
+    publish_folder(place / "out", _fill("new"))
+    assert (place / "out" / "2.txt").read_text() == "new"
+    assert sorted(p.name for p in place.iterdir()) == ["adir", "afile", "out"]

@@ -105,3 +105,15 @@ def test_decompose_refuses_to_write_over_its_input(place, capsys, link):
     err = capsys.readouterr().err
     assert f"--output {output}: is the --input file sig.csv" in err, err
     assert tree(place) == before
+
+
+def test_main_refuses_a_folder_of_the_user_s_files(place, capsys):
+    mine = place / "mine"
+    mine.mkdir()
+    (mine / "decomposition.parquet").write_bytes(b"the user's own table")
+    before = tree(place)
+    assert main(["main", "--out", "mine"]) == 2
+    err = capsys.readouterr().err
+    assert "--out mine: folder exists and is not a main folder" in err, err
+    assert "refusing to replace it" in err
+    assert tree(place) == before

@@ -42,8 +42,8 @@ def outputs(tmp_path_factory):
 
 
 def test_main_writes_a_run_a_decomposition_and_a_report(outputs):
-    assert sorted(p.name for p in outputs.iterdir()) == ["decomposition.parquet", "report",
-                                                         "run"]
+    assert sorted(p.name for p in outputs.iterdir()) == [".salient-seat", "decomposition.parquet",
+                                                         "report", "run"]
     assert {"report.md", "report.html", "metrics.csv"} <= {p.name for p in
                                                           (outputs / "report").iterdir()}
     meta = json.loads((outputs / "run" / "run.json").read_text())

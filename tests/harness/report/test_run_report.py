@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 from harness.cli import main
+from harness.publish import MARKER
 from harness.report.run_report import FIGURES, build_report
 from harness.runs import read_run
 from harness.scores import spectra
@@ -53,7 +54,7 @@ def test_every_figure_exists_and_is_a_real_png(report: tuple[Path, Path]) -> Non
         assert path.stat().st_size > 20_000  # drawn content, not an empty canvas
         assert f"(figures/{name})" in markdown
         assert f"src='figures/{name}'" in page
-    assert not list(out.rglob(".*"))  # no temporary files left behind
+    assert [p.name for p in out.rglob(".*")] == [MARKER]  # no temporary files left behind
 
 
 def odd_extension(x: np.ndarray, pad: int) -> np.ndarray:
