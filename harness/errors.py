@@ -1,6 +1,7 @@
 """The harness's input errors, each a :class:`~models.errors.UserError` (the one base the
 command line catches), so the same mistake gets the same treatment everywhere. (A machine
-file's errors are :class:`models.machine.MachineFileError`, a UserError too.)"""
+file's errors are :class:`models.machine.MachineFileError`, a UserError too.) Also
+:class:`Terminated`, what SIGTERM raises in the command line, a kind of Ctrl-C."""
 
 from __future__ import annotations
 
@@ -44,3 +45,7 @@ class DestinationError(OptionError):
 
 
 
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C's KeyboardInterrupt would be, so the same clean-up runs
+    (the command line turns it into exit status 143)."""

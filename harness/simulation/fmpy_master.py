@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.errors import CosimError
+from harness.errors import CosimError, Terminated
 from harness.logs import LogRecord
 from harness.runs import Run, empty_events
 from harness.scenario import Scenario
@@ -231,22 +231,27 @@ def _reader(slave: _Slave, names: list[str]):
 
 
 class _Interrupts:
-    """Ctrl-C noted while FMU code runs, acted on between steps.
+    """Ctrl-C (and SIGTERM where the command line turns it into one) noted while FMU code
+    runs, acted on between steps.
 
     An FMU calls back into Python (its logger) from C; ctypes prints and drops an exception
     raised inside such a callback, so a KeyboardInterrupt that lands there would be lost. While
-    this guard is active, SIGINT only sets a flag; :meth:`check` raises the KeyboardInterrupt
-    in the master's own code, where the usual clean-up runs.
+    this guard is active, the signal only sets a flag; :meth:`check` raises the
+    KeyboardInterrupt (:class:`~harness.errors.Terminated` for SIGTERM) in the master's own
+    code, where the usual clean-up runs.
     """
 
     def __init__(self) -> None:
-        self.received = False
+        self.received: int | None = None
 
-    def note(self, _signum: int, _frame: object) -> None:
-        self.received = True
+    def note(self, signum: int, _frame: object) -> None:
+        if self.received != signal.SIGTERM:
+            self.received = signum
 
     def check(self) -> None:
-        if self.received:
+        if self.received == signal.SIGTERM:
+            raise Terminated
+        if self.received is not None:
             raise KeyboardInterrupt
 
 
@@ -256,12 +261,16 @@ def _deferred_interrupts():
     if threading.current_thread() is not threading.main_thread():
         yield guard  # signals reach only the main thread; nothing to defer here
         return
-    previous = signal.signal(signal.SIGINT, guard.note)
+    deferred = [signal.SIGINT]
+    if callable(signal.getsignal(signal.SIGTERM)):  # SIGTERM raises (the command line's)
+        deferred.append(signal.SIGTERM)
+    previous = {signum: signal.signal(signum, guard.note) for signum in deferred}
     try:
         yield guard
         guard.check()
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 def _progress(total: int, label: str):

@@ -308,6 +308,30 @@ def test_a_real_interrupt_of_an_fmu_run_cleans_up(tmp_path, private_tmp):
     assert not list(tmp_path.glob(".run.*"))
 
 
+def test_sigterm_cleans_up_as_ctrl_c_does_and_exits_143(tmp_path, private_tmp):
+    """SIGTERM to a running ``salient-seat run`` once its FMUs are unpacked (the plant, its
+    twin, the seat): one line, status 143, no unpacked FMU left in its temporary folder, no run
+    directory, no partial one. (``shift_10min``: ten minutes of machine time, many seconds.)"""
+    env = os.environ | {"TMPDIR": str(private_tmp)}
+    command = [sys.executable, "-m", "harness.cli", "run", "shift_10min", "--backend", "fmu",
+               "--out", str(tmp_path / "run")]
+    process = subprocess.Popen(command, cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while len(list(private_tmp.iterdir())) < 3 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    unpacked = [p.name for p in private_tmp.iterdir()]
+    assert len(unpacked) == 3 and all(n.startswith("salient-seat-") for n in unpacked), unpacked
+    assert process.poll() is None, process.stderr.read()
+    time.sleep(0.5)
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 143, err
+    assert err.strip().splitlines()[-1] == ("salient-seat run: terminated (nothing is left"
+                                            " half-written)")
+    assert list(private_tmp.iterdir()) == [] and not (tmp_path / "run").exists()
+    assert not list(tmp_path.glob(".run.*"))
+
+
 def test_a_run_on_a_site_s_ground_finds_it_while_it_runs(tmp_path):
     """A user's scenario on a ground twice as stiff as the machine file's (``[base]``), run
     through the FMUs with the design that identifies the ground: by the end of the paper cycle
