@@ -158,11 +158,10 @@ def cases_of(args: argparse.Namespace) -> list[Case]:
 def run(args: argparse.Namespace) -> int:
     import pandas as pd
 
-    from harness.publish import check_folder_destination
-    from harness.report.bench_report import write_bench_outputs
+    from harness.report.bench_report import check_bench_report_destination, write_bench_outputs
     from harness.studies.bench import run_sweep
 
-    check_folder_destination(args.out, "--out")
+    check_bench_report_destination(args.out, "--out")
     cases = cases_of(args)
 
     def progress(done: int, total: int) -> None:

@@ -20,21 +20,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("run_dir", type=Path, metavar="DIR", help="run directory or benchmark folder")
     p.add_argument("--out", type=Path, default=None,
                    help="output folder (default: RUN_DIR/report, or the benchmark folder); a"
-                   " run's report replaces only a report folder written earlier")
+                   " run's report replaces only a report folder written earlier, a"
+                   " benchmark's writes only into a folder holding nothing but a"
+                   " benchmark's report")
     p.add_argument("--paper-sign", action="store_true",
                    help="draw torques clockwise-positive, as the paper counts them")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from harness.publish import check_folder_destination
-    from harness.report.bench_report import write_bench_outputs
+    from harness.report.bench_report import check_bench_report_destination, write_bench_outputs
     from harness.report.run_report import build_report
     from harness.studies.bench import bench_table, is_bench_directory
 
     if is_bench_directory(args.run_dir):
-        out = check_folder_destination(args.out or args.run_dir, "--out")
-        summary = write_bench_outputs(bench_table(args.run_dir), out)
+        out = check_bench_report_destination(args.out or args.run_dir, "--out")
+        summary = write_bench_outputs(bench_table(args.run_dir), out, args.run_dir)
         print(f"wrote {out / 'bench.md'} and bench.html, summary.csv ({len(summary)} designs"
               " ranked per conditioning), figures/")
         return 0

@@ -17,7 +17,15 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from harness.publish import format_value, html_table, markdown_table, png_bytes, write_atomic
+from harness.errors import DestinationError
+from harness.publish import (
+    check_folder_destination,
+    format_value,
+    html_table,
+    markdown_table,
+    png_bytes,
+    write_atomic,
+)
 from harness.scores import spectra
 from harness.scores.metrics import SOIL_TRUTH
 from harness.signals import write_table
@@ -30,6 +38,7 @@ from harness.studies.bench import (
     SOIL_CORRELATION,
     SOIL_GAIN,
     SOIL_LAG,
+    is_bench_directory,
     read_traces,
 )
 from harness.studies.ranking import (
@@ -190,10 +199,41 @@ def _summary_rows(summary: pd.DataFrame) -> list[list[str]]:
     return rows
 
 
-def write_bench_outputs(table: pd.DataFrame, out_dir: str | Path) -> pd.DataFrame:
+#: What :func:`write_bench_outputs` writes into its folder (besides ``cases/``, the sweep's).
+BENCH_REPORT_FILES = ("bench.csv", "bench.parquet", "summary.csv", "bench.md", "bench.html")
+
+
+def is_bench_report_entry(path: Path) -> bool:
+    """True for a file or folder :func:`write_bench_outputs` writes (or a sweep's ``cases/``)."""
+    if path.name in ("cases", "figures"):
+        return path.is_dir() and not path.is_symlink()
+    return path.is_file() and (path.name in BENCH_REPORT_FILES
+                               or (path.name.startswith("pareto_") and path.suffix == ".png"))
+
+
+def check_bench_report_destination(out_dir: str | Path, option: str = "--out") -> Path:
+    """``out_dir`` as the folder a benchmark's report is written into: new, a benchmark's
+    folder (where only the report's own files are replaced), or one holding only what a
+    benchmark's report writes, so a user's own files are never replaced; otherwise a
+    :class:`~harness.errors.DestinationError` naming what is there."""
+    out_dir = check_folder_destination(out_dir, option)
+    if out_dir.is_dir() and not is_bench_directory(out_dir):
+        foreign = sorted(p.name for p in out_dir.iterdir() if not is_bench_report_entry(p))
+        if foreign:
+            raise DestinationError(
+                f"{option} {out_dir}: holds {', '.join(foreign[:3])}"
+                f"{' …' if len(foreign) > 3 else ''}, which a benchmark's report does not"
+                " write; refusing to write into it (give a new folder, or the benchmark's)")
+    return out_dir
+
+
+def write_bench_outputs(table: pd.DataFrame, out_dir: str | Path,
+                        cases_dir: str | Path | None = None) -> pd.DataFrame:
     """Write ``bench.csv``/``bench.parquet``, ``summary.csv``, the figures, ``bench.md`` and
-    ``bench.html`` into ``out_dir``; return the summary."""
+    ``bench.html`` into ``out_dir``, the case figures from the traces in ``cases_dir`` (the
+    benchmark's folder; default ``out_dir``); return the summary."""
     out_dir = Path(out_dir)
+    cases_dir = out_dir if cases_dir is None else Path(cases_dir)
     write_table(table, out_dir / "bench.csv")
     write_table(table, out_dir / "bench.parquet")
     ok = table[table["status"] == "ok"]
@@ -225,7 +265,7 @@ def write_bench_outputs(table: pd.DataFrame, out_dir: str | Path) -> pd.DataFram
         figures = []
         if index < MAX_CASE_FIGURES:
             traces = {r.design: t for r in rows.itertuples()
-                      if (t := read_traces(out_dir, r.key)) is not None}
+                      if (t := read_traces(cases_dir, r.key)) is not None}
             stem = f"case_{index + 1:02d}_{_slug(label)}"[:80]
             for suffix, draw, caption in (
                 ("commands", figure_case_commands,

@@ -117,3 +117,35 @@ def test_main_refuses_a_folder_of_the_user_s_files(place, capsys):
     assert "--out mine: folder exists and is not a main folder" in err, err
     assert "refusing to replace it" in err
     assert tree(place) == before
+
+
+def test_bench_refuses_a_folder_of_the_user_s_files(place, capsys):
+    """``bench --out`` writes summary.csv, bench.md … into its folder: one holding a user's
+    own files (and no benchmark's cases) is refused before any case runs."""
+    mine = place / "mine"
+    mine.mkdir()
+    (mine / "summary.csv").write_text("the user's own summary")
+    (mine / "notes.txt").write_text("mine")
+    before = tree(place)
+    assert main(["bench", "bucket_impact", "--out", "mine"]) == 2
+    err = capsys.readouterr().err
+    assert "--out mine: holds notes.txt, which a benchmark's report does not write" in err, err
+    assert tree(place) == before
+
+
+def test_a_benchmark_s_report_elsewhere_has_its_case_figures(soil_benchmark, tmp_path, capsys):
+    """``report BENCH --out NEW`` draws each case from the benchmark's own traces (it looked
+    for them in NEW and drew none), the same figures as the benchmark's folder holds; into a
+    folder of the user's files it writes nothing."""
+    bench_dir, _, _ = soil_benchmark
+    out = tmp_path / "elsewhere"
+    assert main(["report", str(bench_dir), "--out", str(out)]) == 0
+    drawn = sorted(p.name for p in (out / "figures").iterdir())
+    assert drawn and drawn == sorted(p.name for p in (bench_dir / "figures").iterdir())
+    assert (out / "bench.md").read_text() == (bench_dir / "bench.md").read_text()
+    again = tmp_path / "again"
+    again.mkdir()
+    (again / "report.md").write_text("mine")
+    assert main(["report", str(bench_dir), "--out", str(again)]) == 2
+    assert "holds report.md, which a benchmark's report does not write" in capsys.readouterr().err
+    assert [p.name for p in again.iterdir()] == ["report.md"]
