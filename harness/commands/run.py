@@ -93,4 +93,6 @@ def run(args: argparse.Namespace) -> int:
           f" {result.meta['wall_time_s']} s); events: {events}")
     for note in result.meta.get("log_notes", []):
         print(f"  log: {note}")
+    for note in result.meta.get("plant_notes", []):
+        print(f"  plant: {note}")
     return 0

@@ -5,7 +5,8 @@
 run's ``run.json`` has the same fields (``harness/README.md``, run directories): ``scenario``,
 ``scenario_file``, ``duration`` (or ``log`` and ``log_notes``), ``design``, ``designs_file``,
 ``parameters`` (the design's, with the overrides on top), ``machine``, ``n``, ``dt``,
-``backend`` (with ``fmi_version`` for the FMU backend) and ``wall_time_s``.
+``backend`` (with ``fmi_version`` for the FMU backend) and ``wall_time_s``; a scenario run
+whose plant reported anything but "ok" also ``plant_notes`` (:func:`plant_notes`).
 
 ``backend`` is ``"fmu"`` (the units' FMU binaries through fmpy, from the build cache; FMI 2.0 by
 default, FMI 3.0 with ``fmi_version=3``, the same signals) or ``"direct"`` (the same CasADi
@@ -18,6 +19,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from harness.designs import Design, check_parameters
 from harness.errors import OptionError
 from harness.logs import LogRecord
@@ -26,6 +29,7 @@ from harness.scenario import Scenario
 from models.fmu.build import FMI_VERSIONS, ensure_fmu
 from models.fmu.registry import unit_model
 from models.machine import Machine
+from models.plant.model import SIGNAL_COLUMNS, STATUS_INPUT_HELD, STATUS_STATE_HELD
 
 BACKENDS = ("fmu", "direct")
 #: The FMI version of the FMU backend when none is asked for.
@@ -105,10 +109,35 @@ def run_scenario(scenario: Scenario, design: Design, overrides: dict[str, Any] |
                       progress=progress)
     else:
         run = run_direct(scenario, parameters)
+    notes = plant_notes(run)
     return run.with_meta(
         scenario=scenario.name, scenario_file=str(Path(scenario.source).resolve()),
         duration=scenario.duration,
-        **_meta(design, parameters, machine, seat.step_size, backend, started))
+        **_meta(design, parameters, machine, seat.step_size, backend, started),
+        **({"plant_notes": notes} if notes else {}))
+
+
+#: The run's column of the plant's ``status``.
+PLANT_STATUS = SIGNAL_COLUMNS["status"]
+
+
+def plant_notes(run: Run) -> list[str]:
+    """What the plant's ``status`` says of the run beyond "ok" (models/README.md §6), one line
+    per kind: how many steps and from when."""
+    if PLANT_STATUS not in run.signals.columns:
+        return []
+    status = run.signals[PLANT_STATUS].to_numpy(dtype=float).astype(np.int64)
+    t = run.signals["t"].to_numpy(dtype=float)
+    notes = []
+    for bit, what in ((STATUS_STATE_HELD, "held its state (its integration left the finite"
+                       " range: the machine's parameters ask for dynamics its 0.5 ms sub-step"
+                       " cannot resolve)"),
+                      (STATUS_INPUT_HELD, "held a non-finite valve command")):
+        steps = np.flatnonzero(status & bit)
+        if steps.size:
+            notes.append(f"the plant {what} on {steps.size} of {status.size} steps, from"
+                         f" t = {t[steps[0]]:g} s (plant_status {bit})")
+    return notes
 
 
 def run_recorded_log(record: LogRecord, source: str, machine: Machine, design: Design,

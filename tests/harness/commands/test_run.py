@@ -349,3 +349,29 @@ def test_a_run_on_a_site_s_ground_finds_it_while_it_runs(tmp_path):
     k_est, c_est = estimates["selective_coupled_ground"]
     assert abs(k_est / k_b - 1.0) <= 0.1 and abs(c_est / c_b - 1.0) <= 0.1
     assert estimates["selective_coupled"] == (machine.base.k_b, machine.base.c_b)
+
+
+def test_a_machine_the_plant_cannot_integrate_is_said_so(tmp_path, capsys):
+    """A machine file whose boom valve lag (0.1 ms, within its declared range) is below what
+    the plant's 0.5 ms RK4 sub-step resolves: the run's signals stay finite, and ``run`` says
+    how many steps the plant held its state and from when, as ``run.json`` records it; the
+    shipped machine's run has no such note."""
+    fast = tmp_path / "fast_valves.toml"
+    text = DEFAULT_MACHINE.read_text()
+    assert "valve_lag = [0.08, 0.08, 0.06]" in text
+    fast.write_text(text.replace("valve_lag = [0.08, 0.08, 0.06]",
+                                 "valve_lag = [0.0001, 0.08, 0.06]"))
+    out = tmp_path / "run"
+    assert main(["run", SCENARIO, "--machine", str(fast), "--backend", "direct",
+                 "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    run = read_run(out)
+    held = (run.signals["plant_status"].to_numpy().astype(int) & 2) != 0
+    assert held.any() and np.isfinite(run.signals.select_dtypes("number").to_numpy(float)).all()
+    first = float(run.signals["t"].to_numpy()[np.flatnonzero(held)[0]])
+    note = (f"the plant held its state (its integration left the finite range: the machine's"
+            f" parameters ask for dynamics its 0.5 ms sub-step cannot resolve) on"
+            f" {held.sum()} of {held.size} steps, from t = {first:g} s (plant_status 2)")
+    assert run.meta["plant_notes"] == [note] and f"  plant: {note}" in printed
+    assert main(["run", SCENARIO, "--backend", "direct", "--out", str(tmp_path / "ok")]) == 0
+    assert "plant_notes" not in read_run(tmp_path / "ok").meta
