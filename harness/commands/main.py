@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
 
     from harness.decomposition_table import decomposition_table
     from harness.designs import DEFAULT_DESIGNS, select_design
-    from harness.publish import mark_folder
+    from harness.publish import mark_folder, publish_folder
     from harness.report.run_report import build_report
     from harness.runs import write_run
     from harness.scenario import load_scenario
@@ -77,19 +77,27 @@ def run(args: argparse.Namespace) -> int:
     machine = scenario.machine
     design = select_design(unit_model("SalientSeat", machine), args.design, DEFAULT_DESIGNS)
     result = run_scenario(scenario, design, backend="fmu", fmi_version=args.fmi_version)
-    args.out.mkdir(parents=True, exist_ok=True)
-    mark_folder(args.out, "main")
-    run_dir = write_run(result, args.out / "run")
     events = ", ".join(f"{r.kind} {r.t_start:g}–{r.t_end:g} s"
                        for r in result.events.itertuples())
     print(f"co-simulated {scenario.name} with {design.name} (FMI {result.meta['fmi_version']}.0"
           " FMUs from the build cache):"
           f" {len(result.signals)} samples; events from the plant: {events or 'none'}")
     inputs = result.signals[["t", *seat_input_columns(machine.n)[:-1]]]
-    table = decomposition_table(machine, inputs, f"{run_dir}/signals.parquet")
-    path = write_table(table, args.out / "decomposition.parquet")
-    print(f"decomposition: {path} ({len(table)} samples x {table.shape[1]} columns)")
-    report = build_report(run_dir, args.out / "report")
+    table = decomposition_table(machine, inputs, f"{args.out / 'run'}/signals.parquet")
+
+    def fill(folder: Path) -> None:
+        """The whole folder, written beside ``--out`` and swapped in at once, so an
+        interruption leaves the earlier main's folder or none, never a new run beside an old
+        report."""
+        mark_folder(folder, "main")
+        write_run(result, folder / "run")
+        write_table(table, folder / "decomposition.parquet")
+        build_report(folder / "run", folder / "report")
+
+    publish_folder(args.out, fill)
+    report = args.out / "report" / "report.md"
+    print(f"decomposition: {args.out / 'decomposition.parquet'} ({len(table)} samples x"
+          f" {table.shape[1]} columns)")
     study = pd.read_csv(report.parent / "study.csv", keep_default_na=False)
     print("this run beside the study:")
     for label, ours, theirs in study.itertuples(index=False):

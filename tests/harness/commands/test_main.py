@@ -9,11 +9,13 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import shutil
 
 import numpy as np
 import pandas as pd
 import pytest
 
+import harness.report.run_report as run_report
 from harness.cli import main
 from harness.designs import select_design
 from harness.report.study import STUDY
@@ -21,6 +23,7 @@ from harness.runs import read_run
 from harness.scenario import load_scenario
 from harness.simulation.direct import run_direct
 from models.fmu.registry import unit_model
+from tests.helpers.files import tree
 from tests.helpers.tables import assert_signals_close, metric_value
 
 SCENARIO = "bucket_impact"
@@ -132,3 +135,20 @@ def test_main_prints_the_report_s_study_table(outputs):
     run = read_run(outputs / "run")
     force = np.hypot(run.signals["true_F_soil_x"], run.signals["true_F_soil_y"]).max()
     assert by_label["dig peak: the soil's force on the bucket (kN)"] == f"{force / 1e3:.1f}"
+
+
+def test_an_interrupted_main_leaves_the_earlier_folder_whole(outputs, tmp_path, monkeypatch):
+    """Ctrl-C (or SIGTERM) while main writes its report, over an earlier main's folder: the
+    folder is the earlier one, byte for byte (no new run beside the old report), and nothing
+    of the new one is left beside it."""
+    out = tmp_path / "main"
+    shutil.copytree(outputs, out)
+    before = tree(out)
+
+    def interrupted(*_args, **_kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(run_report, "build_report", interrupted)
+    assert main(["main", "--scenario", SCENARIO, "--design", "naive", "--out", str(out)]) == 130
+    assert tree(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["main"]
