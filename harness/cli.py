@@ -85,6 +85,9 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
+        from models.cache_policy import cache_keep_days
+
+        cache_keep_days()  # a bad setting is refused before any work, not by the first build
         with _sigterm_as_interrupt():
             return int(args.func(args) or 0)
     except UserError as exc:

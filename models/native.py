@@ -16,6 +16,7 @@ compiler the interpreted function is used instead: the same numbers, only slower
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import ctypes
 import hashlib
@@ -31,7 +32,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from models.errors import UserError
+from models.cache_policy import cache_keep_days
 
 #: Samples per call of the generated batch function.
 CHUNK = 256
@@ -46,26 +47,6 @@ def cache_dir() -> Path:
     return Path(base) / "salient-seat"
 
 
-#: Days a cache entry (a compiled library, an FMU's folder) is kept unused before the next
-#: build removes it; ``$SALIENT_SEAT_CACHE_DAYS`` sets another number (0: keep everything).
-CACHE_KEEP_DAYS = 30.0
-
-
-def cache_keep_days() -> float:
-    """:data:`CACHE_KEEP_DAYS`, or ``$SALIENT_SEAT_CACHE_DAYS`` when set."""
-    text = os.environ.get("SALIENT_SEAT_CACHE_DAYS", "").strip()
-    if not text:
-        return CACHE_KEEP_DAYS
-    try:
-        days = float(text)
-    except ValueError:
-        days = -1.0
-    if not days >= 0.0:
-        raise UserError(f"SALIENT_SEAT_CACHE_DAYS: expected a number of days >= 0 (0 keeps"
-                        f" every cache entry), got {text!r}")
-    return days
-
-
 def mark_used(entry: Path) -> None:
     """Record that a cache entry (a file, or an FMU's folder) was used now: its modification
     time, which :func:`prune_cache` goes by."""
@@ -78,6 +59,18 @@ def _cache_entries(root: Path) -> list[Path]:
     fmus = root / "fmus"
     folders = [p for p in fmus.iterdir() if p.is_dir()] if fmus.is_dir() else []
     return libraries + folders
+
+
+_prune_at_exit = False
+
+
+def prune_cache_at_exit() -> None:
+    """Prune the cache (:func:`prune_cache`) when this process ends, once, so every entry it
+    used has been marked first and none it still needs is removed and built again."""
+    global _prune_at_exit
+    if not _prune_at_exit:
+        _prune_at_exit = True
+        atexit.register(prune_cache)
 
 
 def prune_cache(now: float | None = None) -> list[Path]:
@@ -142,7 +135,7 @@ def shared_library(function: ca.Function) -> Path:
                 capture_output=True,
             )
             os.replace(lib, target)
-        prune_cache()
+        prune_cache_at_exit()
     return target
 
 

@@ -74,7 +74,7 @@ from models.fmu.terminals import (
     icon_png,
     terminals_xml,
 )
-from models.native import c_compiler, cache_dir, mark_used, prune_cache
+from models.native import c_compiler, cache_dir, mark_used, prune_cache_at_exit
 
 #: The generic, hand-written FMI layer.
 FMU_SRC = Path(__file__).resolve().parents[2] / "fmu_src"
@@ -671,7 +671,7 @@ def ensure_fmu(model: StepModel, fmi_version: int = 2, force: bool = False) -> P
             with tempfile.TemporaryDirectory(prefix=".build-", dir=folder) as work:
                 _build(model, plan, kind, Path(work) / "fmu", target)
     mark_used(folder)
-    prune_cache()
+    prune_cache_at_exit()
     return target
 
 

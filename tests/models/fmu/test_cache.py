@@ -7,14 +7,16 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 
 from harness.cli import main
-from models.errors import UserError
 from models.fmu.build import ensure_fmu, fmu_cache_dir, fmu_files, fmu_guid
 from models.fmu.registry import unit_model
 from models.fmu.step_model import DEFAULT_STOP_TIME
@@ -22,6 +24,8 @@ from models.machine import load_machine
 from tests.helpers.fmu_support import input_signals
 from tests.helpers.fmu_toy import toy_model
 from tests.helpers.machines import write_machine
+
+ROOT = Path(__file__).resolve().parents[3]
 
 
 @pytest.fixture()
@@ -55,10 +59,22 @@ def _age(path, days: float) -> None:
     os.utime(path, (stamp, stamp))
 
 
-def test_a_build_removes_what_was_not_used_for_the_keep_days(private_cache, monkeypatch):
-    """What a changed machine or source left in the cache goes when a build writes a new
-    entry: compiled libraries and FMU folders unused for 30 days; a cached FMU that is used
-    again is kept however old its build, and nothing else in the cache is touched."""
+def _build_in_a_process(identifier: str, days: str | None = None) -> None:
+    """Build the toy FMU ``identifier`` into the cache in a process of its own, which prunes
+    the cache when it ends."""
+    env = {k: v for k, v in os.environ.items() if k != "SALIENT_SEAT_CACHE_DAYS"}
+    if days is not None:
+        env["SALIENT_SEAT_CACHE_DAYS"] = days
+    code = ("from models.fmu.build import ensure_fmu; from tests.helpers.fmu_toy import"
+            f" toy_model; ensure_fmu(toy_model({identifier!r}))")
+    subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, check=True)
+
+
+def test_a_process_that_built_removes_what_was_not_used_for_the_keep_days(private_cache):
+    """What a changed machine or source left in the cache goes when a process that built a
+    new entry ends (by then it has marked everything it used, so nothing it still needed is
+    removed and built again): compiled libraries and FMU folders unused for 30 days. A cached
+    FMU used again is kept however old its build, and nothing else in the cache is touched."""
     toy = toy_model()
     used = ensure_fmu(toy).parent
     stale_fmu = fmu_cache_dir() / "0000-stale"
@@ -74,16 +90,20 @@ def test_a_build_removes_what_was_not_used_for_the_keep_days(private_cache, monk
         _age(path, days)
     assert ensure_fmu(toy).parent == used
     assert used.stat().st_mtime > time.time() - 60  # the use marked it
-    monkeypatch.setenv("SALIENT_SEAT_CACHE_DAYS", "0")
-    ensure_fmu(toy_model("ToyKeep"))
+    _build_in_a_process("ToyKeep", days="0")
     assert stale_fmu.exists() and stale_library.exists()
-    monkeypatch.delenv("SALIENT_SEAT_CACHE_DAYS")
-    ensure_fmu(toy_model("ToyOther"))
+    _build_in_a_process("ToyOther")
     assert not stale_fmu.exists() and not stale_library.exists()
     assert used.exists() and recent_library.exists() and other.exists()
+
+
+def test_a_bad_keep_days_setting_is_refused_before_any_work(private_cache, monkeypatch,
+                                                            capsys):
     monkeypatch.setenv("SALIENT_SEAT_CACHE_DAYS", "a month")
-    with pytest.raises(UserError, match="SALIENT_SEAT_CACHE_DAYS: expected a number of days"):
-        ensure_fmu(toy_model("ToyThird"))
+    assert main(["build-fmu", "--unit", "SalientSeat"]) == 2
+    assert ("SALIENT_SEAT_CACHE_DAYS: expected a number of days >= 0 (0 keeps every cache"
+            " entry), got 'a month'") in capsys.readouterr().err
+    assert not private_cache.exists() and list(Path.cwd().iterdir()) == []
 
 
 def test_build_fmu_writes_dist_with_what_it_is_asked_for(tmp_path, monkeypatch, capsys):
