@@ -433,6 +433,8 @@ def _write_report(out: Path, run: Run, scores: Scores, paper_sign: bool) -> None
                              run.events[["kind", "t_start", "t_end"]].itertuples(index=False))
          or "none"],
     ]
+    if meta.get("plant_notes"):
+        info.append(["plant", "; ".join(str(n) for n in meta["plant_notes"])])
     metrics = _metric_rows(scores.table)
     metric_header = ["group", "metric", "signal", "value", "unit", "description"]
     why = _why_different(meta)

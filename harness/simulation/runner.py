@@ -121,23 +121,31 @@ def run_scenario(scenario: Scenario, design: Design, overrides: dict[str, Any] |
 PLANT_STATUS = SIGNAL_COLUMNS["status"]
 
 
-def plant_notes(run: Run) -> list[str]:
-    """What the plant's ``status`` says of the run beyond "ok" (models/README.md §6), one line
-    per kind: how many steps and from when."""
+#: What each bit of the plant's ``status`` says of a run (models/README.md §6).
+PLANT_STATUS_NOTES = {
+    STATUS_STATE_HELD: "held its state (its integration left the finite range: the machine's"
+                       " parameters ask for dynamics its 0.5 ms sub-step cannot resolve)",
+    STATUS_INPUT_HELD: "held a non-finite valve command",
+}
+
+
+def plant_note(run: Run, bit: int) -> str | None:
+    """What the plant's ``status`` bit ``bit`` says of the run, how many steps and from
+    when; None when it never set it (or the run has no plant)."""
     if PLANT_STATUS not in run.signals.columns:
-        return []
+        return None
     status = run.signals[PLANT_STATUS].to_numpy(dtype=float).astype(np.int64)
+    steps = np.flatnonzero(status & bit)
+    if not steps.size:
+        return None
     t = run.signals["t"].to_numpy(dtype=float)
-    notes = []
-    for bit, what in ((STATUS_STATE_HELD, "held its state (its integration left the finite"
-                       " range: the machine's parameters ask for dynamics its 0.5 ms sub-step"
-                       " cannot resolve)"),
-                      (STATUS_INPUT_HELD, "held a non-finite valve command")):
-        steps = np.flatnonzero(status & bit)
-        if steps.size:
-            notes.append(f"the plant {what} on {steps.size} of {status.size} steps, from"
-                         f" t = {t[steps[0]]:g} s (plant_status {bit})")
-    return notes
+    return (f"the plant {PLANT_STATUS_NOTES[bit]} on {steps.size} of {status.size} steps,"
+            f" from t = {t[steps[0]]:g} s (plant_status {bit})")
+
+
+def plant_notes(run: Run) -> list[str]:
+    """What the plant's ``status`` says of the run beyond "ok", one line per bit set."""
+    return [note for bit in PLANT_STATUS_NOTES if (note := plant_note(run, bit))]
 
 
 def run_recorded_log(record: LogRecord, source: str, machine: Machine, design: Design,

@@ -49,11 +49,12 @@ from harness.runs import Run
 from harness.scenario import BASE_FIELDS, Scenario, scenario_from_dict, scenario_path
 from harness.scores.metrics import SOIL_TRUTH, score_run
 from harness.signals import write_table
-from harness.simulation.runner import run_scenario
+from harness.simulation.runner import plant_note, run_scenario
 from models.conditioning.sizing import BENCH_CONDITIONING
 from models.fmu.build import FMU_SRC
 from models.fmu.registry import unit_model
 from models.fmu.step_model import StepModel
+from models.plant.model import STATUS_STATE_HELD
 from models.plant.sensors import NOISE_FIELDS
 from models.plant.soil import SOIL_FIELDS
 from models.toml_checker import read_toml
@@ -272,6 +273,9 @@ def case_row(case: Case, designs_file: str | Path = DEFAULT_DESIGNS,
     scenario = varied_scenario(case.scenario, case.variation)
     settings = case_settings(case, scenario, designs_file)
     run = simulate(case, scenario, settings, fmus)
+    held = plant_note(run, STATUS_STATE_HELD)
+    if held:  # the plant did not integrate this machine: nothing to score it on
+        raise SweepError(f"{case.label()}: {held}; the case is not scored")
     row = case_scores(run.with_meta(scenario=scenario.name, design=case.design))
     row["soil_truth"] = float(SOIL_TRUTH in run.signals.columns)
     if "latency" in run.signals.columns:

@@ -22,9 +22,10 @@ import harness.simulation.direct as direct
 from harness.cli import main
 from harness.errors import CosimError
 from harness.runs import read_run
-from harness.scenario import load_scenario
+from harness.scenario import load_scenario, scenario_path
 from harness.simulation.direct import run_seat
 from harness.simulation.fmpy_master import run_fmu
+from harness.studies.bench import Case, safe_case_row
 from models.fmu.build import ensure_fmu, fmu_cache_dir, fmu_guid
 from models.fmu.registry import unit_model
 from models.machine import DEFAULT_MACHINE, load_machine
@@ -375,3 +376,12 @@ def test_a_machine_the_plant_cannot_integrate_is_said_so(tmp_path, capsys):
     assert run.meta["plant_notes"] == [note] and f"  plant: {note}" in printed
     assert main(["run", SCENARIO, "--backend", "direct", "--out", str(tmp_path / "ok")]) == 0
     assert "plant_notes" not in read_run(tmp_path / "ok").meta
+    # the report says so, and a benchmark does not score such a case
+    assert main(["report", str(out)]) == 0
+    assert f"| plant | {note} |" in (out / "report" / "report.md").read_text()
+    scenario = tmp_path / "impact_fast_valves.toml"
+    text = scenario_path(SCENARIO).read_text()
+    assert 'machine = "sk135sr5"' in text
+    scenario.write_text(text.replace('machine = "sk135sr5"', f'machine = "{fast.name}"'))
+    row = safe_case_row(Case(str(scenario), "selective_ext"))
+    assert row["status"] == "failed" and note in row["error"], row["error"]
