@@ -186,7 +186,8 @@ def _machine(meta: dict[str, Any], directory: Path, source: Path) -> Machine:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise RunDirectoryError(f"{where}: not a machine file: {exc}") from exc
-        return machine_from_dict(data, source=str(meta.get("machine") or where))
+        machine = machine_from_dict(data, source=where)  # its errors name run.json's field
+        return replace(machine, source=str(meta.get("machine") or where))
     value = meta.get("machine")
     if value is None:
         return load_machine(DEFAULT_MACHINE)

@@ -23,11 +23,12 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
 from harness.errors import ScenarioError
+from models.errors import UserError
 from models.machine import MACHINES_DIR, Machine, MachineFileError, load_machine
 from models.plant.sensors import NOISE_FIELDS, SensorNoise
 from models.plant.soil import SIGNED_SOIL_FIELDS, SOIL_FIELDS, Soil
@@ -316,3 +317,42 @@ def load_scenario(name_or_path: str | Path, machine: Machine | None = None) -> S
     path = scenario_path(name_or_path)
     data = read_toml(path, ScenarioError, "scenario")
     return scenario_from_dict(data, str(path), path.parent, machine)
+
+
+#: The field of ``run.json`` holding the scenario file's text (:func:`scenario_record`).
+SCENARIO_TEXT = "scenario_toml"
+
+
+def scenario_record(scenario: Scenario) -> dict[str, str]:
+    """``scenario_toml``: the text of the file ``scenario`` was read from, when that text
+    still gives exactly ``scenario`` (not for a scenario varied in memory), so a run carries
+    the scenario it ran and is reported on it whatever happens to the file since."""
+    path = Path(scenario.source)
+    if not path.is_file():
+        return {}
+    text = path.read_text(encoding="utf-8")
+    try:
+        again = scenario_from_dict(tomllib.loads(text), str(path), path.parent,
+                                   scenario.machine)
+    except (tomllib.TOMLDecodeError, UserError):
+        return {}
+    return {SCENARIO_TEXT: text} if again == scenario else {}
+
+
+def recorded_scenario(meta: dict[str, Any], machine: Machine, source: str) -> Scenario | None:
+    """The scenario a run recorded (:func:`scenario_record`), on the run's own ``machine``;
+    None when the run recorded none. ``source`` names the run's ``run.json`` in errors."""
+    text = meta.get(SCENARIO_TEXT)
+    if text is None:
+        return None
+    where = f"{source}: field '{SCENARIO_TEXT}'"
+    if not isinstance(text, str):
+        raise ScenarioError(f"{where}: expected the scenario file's text, got {text!r}")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{where}: not a scenario file: {exc}") from exc
+    recorded = str(meta.get("scenario_file") or where)
+    scenario = scenario_from_dict(data, f"{where} (recorded from {recorded})",
+                                  Path(recorded).parent, machine)
+    return replace(scenario, source=recorded)

@@ -40,8 +40,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from harness.runs import Run
-from harness.scenario import Scenario, load_scenario
+from harness.runs import META, Run
+from harness.scenario import Scenario, load_scenario, recorded_scenario
 from harness.scores.metrics import Analysed
 
 Row = tuple[str, str, str]
@@ -176,10 +176,16 @@ def rocking_mode(run: Run, scenario: Scenario | None = None, at: int | None = No
 
 
 def _scenario(run: Run) -> Scenario | None:
-    source = run.meta.get("scenario_file")
-    if not source or not Path(str(source)).is_file():
+    """The scenario the run recorded, on the run's machine; for a run from before the record,
+    its scenario file as it is now."""
+    source = str(run.directory / META) if run.directory else "<run>"
+    recorded = recorded_scenario(run.meta, run.machine, source)
+    if recorded is not None:
+        return recorded
+    path = run.meta.get("scenario_file")
+    if not path or not Path(str(path)).is_file():
         return None
-    return load_scenario(str(source))
+    return load_scenario(str(path), run.machine)
 
 
 def plant_readings(run: Run, analysed: Analysed, scenario: Scenario | None = None

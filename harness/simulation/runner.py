@@ -25,7 +25,7 @@ from harness.designs import Design, check_parameters
 from harness.errors import OptionError
 from harness.logs import LogRecord
 from harness.runs import Run
-from harness.scenario import Scenario
+from harness.scenario import Scenario, scenario_record
 from models.fmu.build import FMI_VERSIONS, ensure_fmu
 from models.fmu.registry import unit_model
 from models.machine import Machine
@@ -112,7 +112,7 @@ def run_scenario(scenario: Scenario, design: Design, overrides: dict[str, Any] |
     notes = plant_notes(run)
     return run.with_meta(
         scenario=scenario.name, scenario_file=str(Path(scenario.source).resolve()),
-        duration=scenario.duration,
+        **scenario_record(scenario), duration=scenario.duration,
         **_meta(design, parameters, machine, seat.step_size, backend, started),
         **({"plant_notes": notes} if notes else {}))
 

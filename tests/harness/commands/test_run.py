@@ -180,6 +180,30 @@ def test_a_run_carries_its_machine_to_any_folder_and_past_any_edit(tmp_path, mon
                                   run.signals["tau1"])
 
 
+def test_a_report_reads_the_scenario_the_run_ran_not_the_file_as_it_is_now(tmp_path):
+    """The report's plant readings (bucket fill, rocking modes) come from the scenario the run
+    recorded: after the scenario file is edited (a soil ten times lighter) and its machine
+    file moved away, the report's study table is the one made right after the run."""
+    user = tmp_path / "user"
+    user.mkdir()
+    (user / "mymachine.toml").write_text(DEFAULT_MACHINE.read_text())
+    text = scenario_path(SCENARIO).read_text()
+    assert 'machine = "sk135sr5"' in text
+    scenario = user / "impact.toml"
+    scenario.write_text(text.replace('machine = "sk135sr5"', 'machine = "mymachine.toml"'))
+    out = tmp_path / "run"
+    assert main(["run", str(scenario), "--backend", "direct", "--out", str(out)]) == 0
+    assert main(["report", str(out), "--out", str(tmp_path / "first")]) == 0
+    assert "\ndensity = 2000.0\n" in scenario.read_text()
+    scenario.write_text(scenario.read_text().replace("\ndensity = 2000.0\n",
+                                                     "\ndensity = 200.0\n"))
+    (user / "mymachine.toml").rename(user / "moved.toml")
+    assert main(["report", str(out), "--out", str(tmp_path / "again")]) == 0
+    first = (tmp_path / "first" / "study.csv").read_text()
+    assert "bucket fill" in first
+    assert (tmp_path / "again" / "study.csv").read_text() == first
+
+
 def test_run_json_has_every_field_and_events_lie_on_the_sample_grid(tmp_path):
     out = tmp_path / "run"
     assert main(["run", SCENARIO, "--backend", "direct", "--out", str(out)]) == 0
