@@ -311,6 +311,15 @@ def scenario_path(name_or_path: str | Path) -> Path:
                         f" {known})")
 
 
+def scenario_name(name_or_path: str | Path) -> str:
+    """One name per scenario file, however it was given: a shipped scenario's name
+    (``bucket_impact`` for ``bucket_impact``, ``scenarios/bucket_impact.toml`` or its absolute
+    path), any other file's absolute path (so a case's key does not depend on the folder it
+    was given from)."""
+    path = scenario_path(name_or_path).resolve()
+    return path.stem if path.parent == SCENARIOS_DIR.resolve() else str(path)
+
+
 def load_scenario(name_or_path: str | Path, machine: Machine | None = None) -> Scenario:
     """Read and validate a scenario file (a path, or a name in ``scenarios/``); ``machine``
     replaces the one the file names (:func:`scenario_from_dict`)."""

@@ -114,7 +114,7 @@ def _conditionings(items: list[str], unit: StepModel) -> list[tuple[float, float
 def cases_of(args: argparse.Namespace) -> list[Case]:
     """The sweep's cases from the arguments (validated before anything runs)."""
     from harness.designs import load_designs
-    from harness.scenario import load_scenario
+    from harness.scenario import load_scenario, scenario_name
     from harness.studies.bench import (
         NAIVE,
         Case,
@@ -125,7 +125,8 @@ def cases_of(args: argparse.Namespace) -> list[Case]:
     )
     from models.fmu.registry import unit_model
 
-    scenarios = {name: load_scenario(name) for name in args.scenarios}
+    names = list(dict.fromkeys(scenario_name(name) for name in args.scenarios))
+    scenarios = {name: load_scenario(name) for name in names}
     unit = unit_model("SalientSeat", next(iter(scenarios.values())).machine)
     designs = load_designs(unit, args.designs)
     chosen = args.design or list(designs)
@@ -147,11 +148,11 @@ def cases_of(args: argparse.Namespace) -> list[Case]:
                       for s in random_sample(ranges, args.sample, args.sample_seed)]
     elif args.ranges:
         raise SweepError("--range is used with --sample N (how many variations to draw)")
-    for name in args.scenarios:
+    for name in names:
         for variation in variations:
             varied_scenario(name, variation)  # the scenario checker, before any run
     return [Case(name, design, variation, args.backend, edges)
-            for edges in conditionings for name in args.scenarios
+            for edges in conditionings for name in names
             for variation in variations for design in chosen]
 
 

@@ -11,8 +11,8 @@ import pandas as pd
 import pytest
 from scipy import signal
 
-from harness.cli import main
-from harness.commands.bench import VARIATION_FAMILIES
+from harness.cli import main, parser
+from harness.commands.bench import VARIATION_FAMILIES, cases_of
 from harness.errors import ScenarioError, SweepError
 from harness.report.bench_report import write_bench_outputs
 from harness.scenario import load_scenario, scenario_path
@@ -452,3 +452,20 @@ def test_the_grid_help_names_every_variation_key(capsys):
         main(["bench", "--help"])
     assert " ".join(capsys.readouterr().out.split()).count(
         "over values: seed, soil.FIELD, noise.FIELD, base.k_b, base.c_b") == 1
+
+
+def test_a_scenario_given_several_ways_is_one_scenario_of_the_sweep(tmp_path, monkeypatch):
+    """By name, by a path relative to the folder the command runs in, by its absolute path:
+    one scenario, one key per case (so a re-run given it another way reuses the cases and a
+    report does not rank it twice); a user's own file is named by its absolute path."""
+    shipped = scenario_path(SCENARIO).resolve()
+    mine = tmp_path / "mine.toml"
+    mine.write_text(shipped.read_text())
+    monkeypatch.chdir(shipped.parent.parent)
+    args = parser().parse_args(["bench", SCENARIO, f"scenarios/{shipped.name}", str(shipped),
+                                "--design", "selective_ext"])
+    assert {c.scenario for c in cases_of(args)} == {SCENARIO}
+    monkeypatch.chdir(tmp_path)
+    args = parser().parse_args(["bench", "mine.toml", str(mine), "--design", "selective_ext"])
+    cases = cases_of(args)
+    assert {c.scenario for c in cases} == {str(mine.resolve())} and len(cases) == 2
