@@ -12,6 +12,7 @@ import pytest
 
 from harness.errors import DestinationError, RunDirectoryError
 from harness.runs import Run, check_destination, read_run, write_run
+from models.errors import UserError
 from models.machine import load_machine
 from tests.helpers.files import tree
 from tests.helpers.synthetic_run import synthetic_signals
@@ -135,3 +136,20 @@ def test_run_folders_and_files_take_the_umask(tmp_path, umask):
     assert stat.S_IMODE(out.stat().st_mode) == 0o777 & ~umask
     for name in ("signals.parquet", "events.csv", "run.json"):
         assert stat.S_IMODE((out / name).stat().st_mode) == 0o666 & ~umask, name
+
+
+@pytest.mark.parametrize(("recorded", "expected"), [
+    ("gravity = [", "field 'machine_toml': not a machine file"),
+    (3, "field 'machine_toml': expected the machine file's text, got 3"),
+    ('name = "x"', "field 'machine_toml' (recorded from"),
+])
+def test_a_bad_recorded_machine_is_named_as_run_json_s_field(tmp_path, recorded, expected):
+    """A run's recorded machine text that is not a machine file: the error names run.json and
+    its field, not the machine file it was once recorded from (which may be fine)."""
+    run_dir = write_synthetic_run(tmp_path / "run")
+    meta_path = run_dir / "run.json"
+    meta = json.loads(meta_path.read_text()) | {"machine_toml": recorded}
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(UserError) as info:
+        read_run(run_dir)
+    assert str(info.value).startswith(str(meta_path)) and expected in str(info.value)
