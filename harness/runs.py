@@ -20,7 +20,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -39,6 +38,7 @@ from models.machine import (
     machine_from_dict,
 )
 from models.sampling import STEP_SIZE
+from models.toml_checker import recorded_toml
 
 SIGNALS = "signals.parquet"
 EVENTS = "events.csv"
@@ -176,16 +176,9 @@ def machine_record(machine: Machine) -> dict[str, str]:
 
 
 def _machine(meta: dict[str, Any], directory: Path, source: Path) -> Machine:
-    text = meta.get(MACHINE_TEXT)
-    if text is not None:
-        if not isinstance(text, str):
-            raise RunDirectoryError(f"{source}: field '{MACHINE_TEXT}': expected the machine"
-                                    f" file's text, got {text!r}")
+    data = recorded_toml(meta, MACHINE_TEXT, str(source), RunDirectoryError, "machine")
+    if data is not None:
         where = f"{source}: field '{MACHINE_TEXT}' (recorded from {meta.get('machine')})"
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise RunDirectoryError(f"{where}: not a machine file: {exc}") from exc
         machine = machine_from_dict(data, source=where)  # its errors name run.json's field
         return replace(machine, source=str(meta.get("machine") or where))
     value = meta.get("machine")

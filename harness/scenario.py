@@ -32,7 +32,7 @@ from models.errors import UserError
 from models.machine import MACHINES_DIR, Machine, MachineFileError, load_machine
 from models.plant.sensors import NOISE_FIELDS, SensorNoise
 from models.plant.soil import SIGNED_SOIL_FIELDS, SOIL_FIELDS, Soil
-from models.toml_checker import FieldChecker, read_toml
+from models.toml_checker import FieldChecker, read_toml, recorded_toml
 
 SCENARIOS_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 
@@ -351,16 +351,10 @@ def scenario_record(scenario: Scenario) -> dict[str, str]:
 def recorded_scenario(meta: dict[str, Any], machine: Machine, source: str) -> Scenario | None:
     """The scenario a run recorded (:func:`scenario_record`), on the run's own ``machine``;
     None when the run recorded none. ``source`` names the run's ``run.json`` in errors."""
-    text = meta.get(SCENARIO_TEXT)
-    if text is None:
+    data = recorded_toml(meta, SCENARIO_TEXT, source, ScenarioError, "scenario")
+    if data is None:
         return None
     where = f"{source}: field '{SCENARIO_TEXT}'"
-    if not isinstance(text, str):
-        raise ScenarioError(f"{where}: expected the scenario file's text, got {text!r}")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{where}: not a scenario file: {exc}") from exc
     recorded = str(meta.get("scenario_file") or where)
     scenario = scenario_from_dict(data, f"{where} (recorded from {recorded})",
                                   Path(recorded).parent, machine)

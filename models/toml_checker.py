@@ -35,6 +35,22 @@ def read_toml(path: str | Path, error: type[UserError], kind: str) -> dict[str, 
         raise error(f"{path}: not valid TOML: {exc}") from exc
 
 
+def recorded_toml(meta: dict[str, Any], field: str, where: str, error: type[UserError],
+                  kind: str) -> dict[str, Any] | None:
+    """The parsed text of a file that ``meta[field]`` recorded (a run's ``run.json``), None
+    when it recorded none; ``error`` naming ``where`` and the field when it is no text or not
+    TOML. ``kind`` names the file in messages."""
+    text = meta.get(field)
+    if text is None:
+        return None
+    if not isinstance(text, str):
+        raise error(f"{where}: field '{field}': expected the {kind} file's text, got {text!r}")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{where}: field '{field}': not a {kind} file: {exc}") from exc
+
+
 def _is_number(value: Any) -> bool:
     return not isinstance(value, bool) and isinstance(value, int | float)
 

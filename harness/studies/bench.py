@@ -335,14 +335,19 @@ def _scenario_text(scenario: str, variation: Variation) -> str:
 
 
 def case_inputs_digest(case: Case, designs_file: str | Path = DEFAULT_DESIGNS,
-                       tables: dict | None = None) -> str:
+                       tables: dict | None = None, scenarios: dict | None = None) -> str:
     """A digest of everything a case's result depends on: the case, the scenario as varied
-    (its machine's values included), the design's table in ``designs_file`` (``tables``: that
-    file's ``designs`` table, read once by the caller) and :func:`code_digest`. A scenario or
-    design that cannot be read digests to its error, so the case is run and fails."""
+    (its machine's values included), the design's table in ``designs_file`` and
+    :func:`code_digest`. A caller digesting many cases passes ``tables`` (that file's
+    ``designs`` table, read once) and ``scenarios`` (a dict it keeps, so each scenario and
+    variation is read once). A scenario or design that cannot be read digests to its error,
+    so the case is run and fails."""
     tables = _design_tables(designs_file) if tables is None else tables
-    text = json.dumps([case.key, _scenario_text(case.scenario, case.variation),
-                       tables.get(case.design), code_digest()],
+    scenarios = {} if scenarios is None else scenarios
+    varied = (case.scenario, case.variation)
+    if varied not in scenarios:
+        scenarios[varied] = _scenario_text(*varied)
+    text = json.dumps([case.key, scenarios[varied], tables.get(case.design), code_digest()],
                       sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -464,7 +469,9 @@ def run_sweep(
     out_dir = Path(out_dir)
     done = finished_rows(out_dir)
     tables = _design_tables(designs_file)
-    digests = {case.key: case_inputs_digest(case, designs_file, tables) for case in cases}
+    scenarios: dict = {}
+    digests = {case.key: case_inputs_digest(case, designs_file, tables, scenarios)
+               for case in cases}
     todo = [case for case in dict.fromkeys(cases)
             if done.get(case.key, {}).get(INPUTS_DIGEST) != digests[case.key]]
     total, count = len(todo), 0

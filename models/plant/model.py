@@ -445,19 +445,23 @@ def _init(f: PlantFunctions) -> ca.Function:
     return ca.Function("plant_init", [p], [x0, c], ["p"], ["x0", "c"])
 
 
-def _all_bounded(v: ca.SX) -> ca.SX:
-    """1 when every entry of ``v`` is finite and within ``FINITE_LIMIT``."""
-    flag = ca.fabs(v[0]) <= FINITE_LIMIT
-    for i in range(1, v.numel()):
-        flag = ca.logic_and(flag, ca.fabs(v[i]) <= FINITE_LIMIT)
+def _bounded(v: ca.SX) -> list[ca.SX]:
+    """Per entry of ``v``: 1 when it is finite and within ``FINITE_LIMIT``."""
+    return [ca.fabs(v[i]) <= FINITE_LIMIT for i in range(v.numel())]
+
+
+def _all(flags: list[ca.SX]) -> ca.SX:
+    flag = flags[0]
+    for other in flags[1:]:
+        flag = ca.logic_and(flag, other)
     return flag
 
 
 def _held_input(u: ca.SX, held: ca.SX) -> tuple[ca.SX, ca.SX]:
     """The input with each non-finite entry replaced by the last good one, and the status."""
-    finite = [ca.fabs(u[i]) <= FINITE_LIMIT for i in range(u.numel())]
+    finite = _bounded(u)
     good = ca.vertcat(*[ca.if_else(finite[i], u[i], held[i]) for i in range(u.numel())])
-    return good, ca.if_else(_all_bounded(u), 0.0, float(STATUS_INPUT_HELD))
+    return good, ca.if_else(_all(finite), 0.0, float(STATUS_INPUT_HELD))
 
 
 def _step(f: PlantFunctions) -> ca.Function:
@@ -478,7 +482,7 @@ def _step(f: PlantFunctions) -> ca.Function:
     for _ in range(f.substeps):
         z = rk4(z, good, p)
     z_s = ca.SX.sym("z", integrated_size(lay))
-    bounded = ca.Function("plant_bounded", [z_s], [_all_bounded(z_s)])(z)
+    bounded = ca.Function("plant_bounded", [z_s], [_all(_bounded(z_s))])(z)
     z = ca.if_else(bounded, z, start)
     status = status + ca.if_else(bounded, 0.0, float(STATUS_STATE_HELD))
     y, lag, r_next = _outputs(f)(z, x[lay.slices["force_lag"]], x[lay.index("rng")], status, p)

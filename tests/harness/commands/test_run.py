@@ -308,39 +308,22 @@ def test_fmu_runs_remove_their_unpacked_fmus_after_success_and_error(tmp_path, p
     assert list(private_tmp.iterdir()) == []
 
 
-def test_a_real_interrupt_of_an_fmu_run_cleans_up(tmp_path, private_tmp):
-    """SIGINT to a running ``salient-seat run``: one line, status 130, no run directory and no
-    unpacked FMU left in the temporary folder."""
-    tmp = private_tmp
-    env = os.environ | {"TMPDIR": str(tmp)}
-    command = [sys.executable, "-m", "harness.cli", "run", "paper_cycle", "--backend", "fmu",
+@pytest.mark.parametrize(("stop", "status", "said"), [
+    (signal.SIGINT, 130, "interrupted"),
+    (signal.SIGTERM, 143, "terminated"),
+])
+def test_a_real_interrupt_of_an_fmu_run_cleans_up(tmp_path, private_tmp, stop, status, said):
+    """SIGINT (Ctrl-C) or SIGTERM to a running ``salient-seat run`` once its FMUs are unpacked
+    (the plant, its twin, the seat): one line, status 130 or 143, no unpacked FMU left in its
+    temporary folder, no run directory, no partial one. (``shift_10min``: ten minutes of
+    machine time, many seconds.)"""
+    env = os.environ | {"TMPDIR": str(private_tmp)}
+    command = [sys.executable, "-m", "harness.cli", "run", "shift_10min", "--backend", "fmu",
                "--out", str(tmp_path / "run")]
     # a shell that starts the suite in the background passes SIGINT on as ignored, and Python
     # keeps an ignored SIGINT: give the child the default disposition an interactive user has
     process = subprocess.Popen(command, cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True,
                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    deadline = time.monotonic() + 120
-    while len(list(tmp.iterdir())) < 2 and time.monotonic() < deadline:  # both FMUs unpacked
-        time.sleep(0.05)
-    assert process.poll() is None, process.stderr.read()
-    time.sleep(0.3)
-    process.send_signal(signal.SIGINT)
-    _, err = process.communicate(timeout=60)
-    assert process.returncode == 130, err
-    assert err.strip().splitlines()[-1] == ("salient-seat run: interrupted (nothing is left"
-                                            " half-written)")
-    assert list(tmp.iterdir()) == [] and not (tmp_path / "run").exists()
-    assert not list(tmp_path.glob(".run.*"))
-
-
-def test_sigterm_cleans_up_as_ctrl_c_does_and_exits_143(tmp_path, private_tmp):
-    """SIGTERM to a running ``salient-seat run`` once its FMUs are unpacked (the plant, its
-    twin, the seat): one line, status 143, no unpacked FMU left in its temporary folder, no run
-    directory, no partial one. (``shift_10min``: ten minutes of machine time, many seconds.)"""
-    env = os.environ | {"TMPDIR": str(private_tmp)}
-    command = [sys.executable, "-m", "harness.cli", "run", "shift_10min", "--backend", "fmu",
-               "--out", str(tmp_path / "run")]
-    process = subprocess.Popen(command, cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while len(list(private_tmp.iterdir())) < 3 and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -348,10 +331,10 @@ def test_sigterm_cleans_up_as_ctrl_c_does_and_exits_143(tmp_path, private_tmp):
     assert len(unpacked) == 3 and all(n.startswith("salient-seat-") for n in unpacked), unpacked
     assert process.poll() is None, process.stderr.read()
     time.sleep(0.5)
-    process.send_signal(signal.SIGTERM)
+    process.send_signal(stop)
     _, err = process.communicate(timeout=60)
-    assert process.returncode == 143, err
-    assert err.strip().splitlines()[-1] == ("salient-seat run: terminated (nothing is left"
+    assert process.returncode == status, err
+    assert err.strip().splitlines()[-1] == (f"salient-seat run: {said} (nothing is left"
                                             " half-written)")
     assert list(private_tmp.iterdir()) == [] and not (tmp_path / "run").exists()
     assert not list(tmp_path.glob(".run.*"))
