@@ -364,7 +364,7 @@ def _init_function(params: tuple[Variable, ...], n: int, layout: VectorLayout) -
         "bandstop": bandstop,
         "post": post,
         "lag": first_order_lag(f_lag, fs),
-        "identify": identification.constants(P, latency, STEP_SIZE),
+        "identify": identification.constants(P, latency, STEP_SIZE, order, omega_c, f_lag),
         "order": order,
         "latency": latency,
         "adjusted": adjusted,
@@ -604,7 +604,7 @@ def ground(checks: Safety, signals: Conditioned, model: Decomposed, u: ca.SX, S:
     parameters (:mod:`models.seat.identification`)."""
     measured = identification.BaseMeasurement(
         theta=signals.q[0], omega=signals.omega, alpha=signals.alpha_imu,
-        drive=ca.sum1(model.sources), M11=model.M[0, 0])
+        drive=ca.sum1(model.sources), M11=model.M[0, 0], raw_rate=checks.clean[n + 2])
     imu_repeats = ca.logic_and(started, u[n + 2] == S["previous"][n + 2])
     inputs_good = ca.logic_and(checks.all_good, ca.logic_not(imu_repeats))
     on_spring = coupled_model.kern_share(model.tau[0], signals.F[1], P, n) \

@@ -49,6 +49,14 @@ equation holds, the filtered signals keep it.
   three times the band-passed swing the shipped sensors' noise gives at 10 Hz conditioning
   (4.6e-5 rad on average; 2.9 kN·m on the shipped machine);
 - the update is finite (a non-finite one is discarded).
+
+**The IMU's noise.** Its white noise is in ``θ_f``, ``ω_f`` and (through ``−M_11 α``) in
+``y_f`` at once, which leans least squares toward zero. With ``identify_noise_correction`` the
+estimate in use is the bias-compensated one, ``ϑ_c = (I − P N_φφ)⁻¹ (ϑ − P N_φy)``, with the
+noise's information ``N`` accumulated under the same forgetting from the noise variance the unit
+measures on the raw rate and the chain's noise gains (:mod:`models.seat.imu_noise`); where the
+noise's share of the information exceeds :data:`NOISE_SHARE_MAX` the correction is scaled down
+to it (:func:`noise_corrected`).
 """
 
 from __future__ import annotations
@@ -56,6 +64,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from models.conditioning.online import (
     BIQUAD,
@@ -68,6 +77,7 @@ from models.conditioning.online import (
 from models.fmu.step_model import Variable
 from models.fmu.step_model import parameter as _par
 from models.machine import Machine
+from models.seat import imu_noise
 from models.vector_layout import VectorLayout, VectorView
 
 #: Torque scale of the relative regression (N·m).
@@ -84,6 +94,12 @@ KERN_SHARE_MAX = 0.9
 MIN_TILT_SWING = 1.5e-4
 #: Time constant of the smoothing of the estimate's rate of change (s).
 SETTLING_TIME = 0.1
+#: The prior's covariance, in the relative units of ϑ.
+PRIOR_COVARIANCE = 1.0
+#: Largest share of the information the noise correction takes out (an eigenvalue of
+#: ``P N_φφ``): beyond it the band holds more noise than motion, and the correction is scaled
+#: down to it.
+NOISE_SHARE_MAX = 0.5
 #: Default bounds as multiples of the machine file's ``k_b``, ``c_b``.
 BOUND_FACTORS = (0.1, 10.0)
 
@@ -92,7 +108,9 @@ def state_layout() -> VectorLayout:
     """The identification's state: ϑ, P (column-major), time since the last bad input, the
     estimate's smoothed rate of change (:func:`unsettled_share`), the running moments E[z],
     E[z²] of the filtered elastic and damping torques, the band's filters' states of θ, ω and
-    y (high-pass, low-pass)."""
+    y (high-pass, low-pass), the noise-corrected estimate, the noise's accumulated information
+    (``N_φφ`` three entries, ``N_φy`` the stiffness's), the measured IMU noise variance and its
+    sample count, the last two raw IMU rates."""
     layout = VectorLayout()
     layout.add("theta", 2)
     layout.add("cov", 4)
@@ -100,6 +118,10 @@ def state_layout() -> VectorLayout:
     layout.add("settling", 1)
     layout.add("moments", 4)
     layout.add("band", 12)
+    layout.add("corrected", 2)
+    layout.add("noise_info", 4)
+    layout.add("noise", 2)
+    layout.add("rates", 2)
     return layout
 
 
@@ -127,6 +149,9 @@ def identification_parameters(machine: Machine) -> tuple[Variable, ...]:
              " smoothed over 0.1 s) at which the coupled model hands the soil's part of the"
              " command wholly to w_ext times the IMU's acceleration, in proportion below it"
              " (0: never)", 3.0, "1/s", lo=0, hi=1e6),
+        _par("identify_noise_correction", "1 = take the IMU rate noise's pull out of the"
+             " least squares (bias compensation with the noise variance the unit measures on"
+             " the IMU rate)", 1, type_="Boolean"),
         _par("k_b_min", "lower bound of the identified k_b", low * k_b, "N.m/rad", lo=1e-6,
              hi=1e15),
         _par("k_b_max", "upper bound of the identified k_b", high * k_b, "N.m/rad", lo=1e-6,
@@ -142,7 +167,8 @@ def initial_state() -> ca.DM:
     """``ϑ = (1, 1)``, ``P = I``, the rest 0 (moments and filters are set at the first
     sample)."""
     return state_layout().assemble({"theta": ca.DM([1.0, 1.0]),
-                                    "cov": ca.vec(ca.DM.eye(2))})
+                                    "cov": ca.vec(PRIOR_COVARIANCE * ca.DM.eye(2)),
+                                    "corrected": ca.DM([1.0, 1.0])})
 
 
 @dataclass(frozen=True)
@@ -155,6 +181,8 @@ class BaseMeasurement:
     drive: ca.SX
     """The driving torque ``d`` (all sources)."""
     M11: ca.SX
+    raw_rate: ca.SX
+    """The IMU's rate as it came in (after the input checks), for its noise."""
 
 
 @dataclass(frozen=True)
@@ -199,15 +227,20 @@ def constants_layout() -> VectorLayout:
     layout.add("settle", 1)
     layout.add("settle_rate", 1)
     layout.add("settle_on", 1)
+    layout.add("noise_gains", 4)
     return layout
 
 
 CONSTANTS_SIZE = constants_layout().size
 
 
-def constants(P: VectorView, latency, h: float) -> ca.SX:
+def constants(P: VectorView, latency, h: float, lowpass_order, lowpass_corner,
+              f_lag) -> ca.SX:
     """The identification's constants (:func:`constants_layout`) from its parameters and the
-    conditioning's ``latency``, for ``init``."""
+    conditioning's ``latency``, its low-pass (order, analog corner in rad/s) and force-lag
+    alignment ``f_lag``, for ``init``."""
+    fs = 1.0 / h
+    prewarped = 2.0 * fs * ca.tan(np.pi * P["identify_highpass_hz"] / fs)
     low, high = P["k_b_min"] / P["k_b"], P["k_b_max"] / P["k_b"]
     c_low, c_high = P["c_b_min"] / P["c_b"], P["c_b_max"] / P["c_b"]
     return constants_layout().assemble({
@@ -220,6 +253,10 @@ def constants(P: VectorView, latency, h: float) -> ca.SX:
         "settle": ca.fmax(SETTLE_TIME, 3.0 * latency),
         "settle_rate": ca.fmax(P["identify_settle_rate"], 1e-300),
         "settle_on": P["identify_settle_rate"] > 0,
+        "noise_gains": imu_noise.noise_gains(
+            lowpass_order, lowpass_corner, f_lag, prewarped,
+            2.0 * fs * ca.tan(np.pi * P["identify_lowpass_hz"] / fs), P["pitch_blend_time"],
+            P["inclinometer[2]"], ca.fmax(P["gravity"], 1e-9), h),
     })
 
 
@@ -263,12 +300,57 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
     )
     kept = ca.vertcat(theta_est, S["cov"])
     learned = ca.if_else(learning, candidate, kept)
-    settling, unsettled = unsettled_share(S["settling"], theta_est[0], learned[0],
+
+    fresh = ca.logic_and(ca.logic_and(started, usable), since_bad >= 2.5 * h)
+    variance, count = imu_noise.updated_variance(S["noise"][0], S["noise"][1], base.raw_rate,
+                                                 S["rates"][0], S["rates"][1], fresh, h)
+    info = noise_information(S["noise_info"], variance, K["noise_gains"], k0, c0, base.M11,
+                             forget)
+    info = ca.if_else(learning, info, S["noise_info"])
+    corrected = noise_corrected(learned[0:2], ca.reshape(learned[2:6], 2, 2), info, bounds)
+    correct = ca.logic_and(P["identify_noise_correction"] > 0.5,
+                           ca.mmax(ca.fabs(corrected)) <= 1e300)
+    corrected = ca.if_else(learning, ca.if_else(correct, corrected, learned[0:2]),
+                           S["corrected"])
+    settling, unsettled = unsettled_share(S["settling"], S["corrected"][0], corrected[0],
                                           K["settle_rate"], K["settle_on"], h)
     return GroundEstimate(
-        k_b=learned[0] * k0, c_b=learned[1] * c0, unsettled=unsettled,
-        state=ca.vertcat(learned, since_bad, settling, moments, band_next),
+        k_b=corrected[0] * k0, c_b=corrected[1] * c0, unsettled=unsettled,
+        state=ca.vertcat(learned, since_bad, settling, moments, band_next, corrected, info,
+                         variance, count, base.raw_rate, S["rates"][0]),
     )
+
+
+def noise_information(info: ca.SX, variance, gains: ca.SX, k0, c0, M11, forget) -> ca.SX:
+    """The IMU noise's accumulated share of the least squares' information after one more
+    sample, in the regression's relative units: ``N_φφ`` (θθ, θω, ωω) and ``N_φy`` (θ), each
+    ``λ N + σ² g`` (``y``'s noise is ``−M₁₁ α``'s; ``g_ωα`` is 0, :mod:`models.seat.imu_noise`).
+    """
+    g_tt, g_tw, g_ww, g_ta = (gains[i] for i in range(4))
+    scale = variance / TORQUE_SCALE**2
+    sample = scale * ca.vertcat(k0 * k0 * g_tt, k0 * c0 * g_tw, c0 * c0 * g_ww,
+                                -M11 * k0 * g_ta)
+    return forget * info + sample
+
+
+def noise_corrected(theta_ls: ca.SX, cov: ca.SX, info: ca.SX, bounds: ca.SX) -> ca.SX:
+    """The bias-compensated estimate ``(I − P N_φφ)⁻¹ (ϑ − P N_φy)`` from the least squares'
+    ``ϑ`` and ``P`` (models/README.md §4.3), with ``N`` scaled down where the noise's share
+    ``ρ`` (the largest eigenvalue of ``P N_φφ``) exceeds :data:`NOISE_SHARE_MAX`; bounded as
+    the estimate is."""
+    N = ca.vertcat(ca.horzcat(info[0], info[1]), ca.horzcat(info[1], info[2]))
+    PN = cov @ N
+    half_trace = 0.5 * (PN[0, 0] + PN[1, 1])
+    det = PN[0, 0] * PN[1, 1] - PN[0, 1] * PN[1, 0]
+    share = half_trace + ca.sqrt(ca.fmax(half_trace**2 - det, 0.0))
+    scale = ca.if_else(share > NOISE_SHARE_MAX, NOISE_SHARE_MAX / share, 1.0)
+    A = ca.DM.eye(2) - scale * PN
+    rhs = theta_ls - scale * (cov @ ca.vertcat(info[3], 0.0))
+    det_A = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    theta = ca.vertcat(A[1, 1] * rhs[0] - A[0, 1] * rhs[1],
+                       A[0, 0] * rhs[1] - A[1, 0] * rhs[0]) / det_A
+    return ca.vertcat(ca.fmin(ca.fmax(theta[0], bounds[0]), bounds[1]),
+                      ca.fmin(ca.fmax(theta[1], bounds[2]), bounds[3]))
 
 
 def unsettled_share(settling, k_before, k_after, settle_rate, settle_on, h: float):

@@ -45,15 +45,14 @@ def estimates(u: np.ndarray, overrides: dict | None = None) -> tuple[np.ndarray,
 
 
 #: Bounds on the estimates' relative error: after the dig (12 s) to the end of the cycle, and at
-#: its end (measured, ground 0.5× / 2×: k 1.9 % / 5.2 % and c 12 % / 24 % after the dig, k 1.0 %
-#: / 3.1 % and c 1.8 % / 5.8 % at the end). What they leave: the pendulum inclinometer's tilt
-#: and the IMU's noise in the regressors (least squares then leans toward zero, the more the
-#: stiffer the ground: its swing is the smallest), the payload's couple, which the plant's
-#: force estimate leaves out (1 to 3 % of the base's equation during the carry), and the
+#: its end (measured, ground 0.5× / 2×: k 1.6 % / 2.2 % and c 14 % / 30 % after the dig, k 0.7 %
+#: / 0.2 % and c 3.2 % / 5.1 % at the end). What they leave: the payload's couple, which the
+#: plant's force estimate leaves out (1 to 3 % of the base's equation during the carry), the
 #: damping torque's share of the equation, a fifth of the elastic one at the rocking mode, so
-#: that every error of the equation weighs five times on c_b.
-AFTER_DIG = {"k": 0.06, "c": 0.25}
-AT_END = {"k": 0.035, "c": 0.07}
+#: that every error of the equation weighs five times on c_b, and the IMU noise's random part
+#: (its pull toward zero is corrected: the next tests).
+AFTER_DIG = {"k": 0.03, "c": 0.32}
+AT_END = {"k": 0.015, "c": 0.07}
 
 
 @pytest.mark.parametrize("factor", [0.5, 2.0])
@@ -68,11 +67,36 @@ def test_soft_and_hard_ground_are_found_within_one_dig_cycle(factor):
     assert k[0] == K_FILE and c[0] == C_FILE
 
 
+def _stiffness_errors(seed: int, overrides: dict) -> list[float]:
+    """k_b's relative error at the end of paper_cycle on the stiff ground (2×) with the noise
+    seed ``seed``, with the noise correction off and on."""
+    run = run_plant(replace(load_scenario("paper_cycle"), duration=40.0),
+                    overrides={"k_b": 2.0 * K_FILE, "c_b": 2.0 * C_FILE, "seed": seed}
+                    | overrides)
+    u = run.signals[seat_input_columns(MACHINE.n)].to_numpy(dtype=float)
+    return [estimates(u, {"identify_noise_correction": on})[0][-1] / (2.0 * K_FILE) - 1.0
+            for on in (0, 1)]
+
+
+def test_the_noise_correction_takes_the_imu_noises_pull_out_of_the_stiffness():
+    """Least squares with the IMU's noise in its regressors leans toward zero (over eight noise
+    seeds k_b ends 4.2 % low on average, ±1.9 %); the bias-compensated estimate does not
+    (−1.0 % ± 2.1 %; the mean of eight within ±2.5 %, three standard errors). Without noise on
+    the IMU the unit measures none and the correction changes nothing."""
+    errors = np.array([_stiffness_errors(seed, {}) for seed in range(1, 9)])
+    uncorrected, corrected = errors.mean(axis=0)
+    assert uncorrected <= -0.03
+    assert abs(corrected) <= 0.025
+    off, on = _stiffness_errors(1, {"sigma_imu": 0.0, "imu_bias": 0.0})
+    assert on == pytest.approx(off, abs=0.002)
+    assert abs(on) <= 0.01
+
+
 @pytest.mark.parametrize("factor", [0.5, 2.0])
 def test_feel_on_an_identified_ground_is_the_feel_on_the_known_one(factor):
     """The soil's feel of the coupled design identifying the ground against the same design
     told the plant's ground in the first cycle, within the issue's 0.02 (measured 0.979 against
-    0.979 on 0.5×, 0.925 against 0.934 on 2×: on the stiff ground the first 0.37 s of soil
+    0.979 on 0.5×, 0.926 against 0.934 on 2×: on the stiff ground the first 0.37 s of soil
     contact, before the estimate's first sample, runs on the file's values, half the ground's,
     and the estimate's first jump hands the soil's part to the IMU for a moment; 0.910 without
     that hand-over; over a shift the gap closes, see the next test)."""
@@ -92,8 +116,9 @@ def test_feel_on_an_identified_ground_is_the_feel_on_the_known_one(factor):
 def test_over_a_shift_the_identified_ground_keeps_the_known_grounds_feel():
     """The first four 30 s cycles of shift_10min on the stiff ground (2×), where the first
     cycle's dig runs partly on the file's values: over them the identified design's soil
-    correlation is within 0.02 of the design told the ground (measured 0.879 against 0.887,
-    on the file's ground 0.837; over all twenty cycles 0.878 against 0.882)."""
+    correlation is within 0.02 of the design told the ground (measured 0.883 against 0.886,
+    on the file's ground 0.837; over all twenty cycles 0.884 against 0.882; without the noise
+    correction 0.879 and 0.877)."""
     factor = 2.0
     run = run_plant(replace(load_scenario("shift_10min"), duration=120.0),
                     overrides={"k_b": factor * K_FILE, "c_b": factor * C_FILE})
