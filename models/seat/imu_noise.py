@@ -19,7 +19,8 @@ So the noise's covariances in the band are ``σ² g_ab`` with
 
 (``g_ωα = 0``: ``Q_α`` is imaginary). The magnitudes are the bilinear Butterworth's closed forms
 ``1 / (1 + (ω_a/ω_c)^{2N})`` at the analog frequency ``ω_a = 2 f_s tan(Ω/2)``; the integral runs
-on :data:`GRID_POINTS` log-spaced frequencies (trapezoid rule), 40 per decade.
+on :data:`GRID_POINTS` log-spaced frequencies by Simpson's rule in ``ln Ω`` (nine intervals per
+decade: within 0.2 % of a fine integral).
 
 ``σ²`` itself is measured while the unit runs: the rate's second difference between fresh
 consecutive samples, ``n_k − 2 n_{k−1} + n_{k−2}``, has variance ``6 σ²``, while the base's own
@@ -35,7 +36,7 @@ from models.conditioning.stencil import NINE_POINT, STENCIL_DELAY
 
 #: Frequencies of the noise integral (log-spaced from :data:`GRID_LOW_HZ` to just below
 #: Nyquist).
-GRID_POINTS = 200
+GRID_POINTS = 41
 GRID_LOW_HZ = 0.005
 #: Averaging time of the measured noise variance (s); shorter records average all they have.
 VARIANCE_TIME = 10.0
@@ -69,9 +70,10 @@ def noise_gains(lowpass_order, lowpass_corner, f_lag, highpass_corner, band_lowp
     Omega = frequency_grid(h)
     analog = 2.0 / h * np.tan(Omega / 2.0)
     d = stencil_response(Omega, h)
-    weight = np.zeros_like(Omega)
-    weight[1:] += 0.5 * np.diff(Omega)
-    weight[:-1] += 0.5 * np.diff(Omega)
+    step = np.log(Omega[1] / Omega[0])
+    simpson = np.ones(GRID_POINTS)
+    simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
+    weight = simpson * step / 3.0 * Omega
     s = h / blend_time
     g = [0.0, 0.0, 0.0, 0.0]
     for a_w, d_w, z_re, z_im, dw in zip(analog, d, np.cos(Omega), -np.sin(Omega), weight,

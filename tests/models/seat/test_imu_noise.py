@@ -57,7 +57,7 @@ def test_noise_gains_are_the_sums_of_the_paths_impulse_responses(pass_hz, stop_h
     gains = np.array(noise_gains(float(order), _prewarped(corner), f_lag, _prewarped(band[0]),
                                  _prewarped(band[1]), BLEND, R_Y, GRAVITY, H)).ravel()
     expected, rate_acceleration = _impulse_gains(pass_hz, stop_hz, f_lag, band)
-    assert gains == pytest.approx(expected, rel=0.01)
+    assert gains == pytest.approx(expected, rel=0.005)
     # the rate and its centred derivative are uncorrelated, the pitch and the acceleration
     # anti-correlated as an integral and a derivative are (E[θ α] = −E[ω²] for θ' = ω)
     assert abs(rate_acceleration) <= 1e-3 * np.sqrt(expected[2] * np.sum(expected[2]))
