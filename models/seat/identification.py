@@ -240,7 +240,8 @@ def constants(P: VectorView, latency, h: float, lowpass_order, lowpass_corner,
     conditioning's ``latency``, its low-pass (order, analog corner in rad/s) and force-lag
     alignment ``f_lag``, for ``init``."""
     fs = 1.0 / h
-    prewarped = 2.0 * fs * ca.tan(np.pi * P["identify_highpass_hz"] / fs)
+    band_highpass = 2.0 * fs * ca.tan(np.pi * P["identify_highpass_hz"] / fs)
+    band_lowpass = 2.0 * fs * ca.tan(np.pi * P["identify_lowpass_hz"] / fs)
     low, high = P["k_b_min"] / P["k_b"], P["k_b_max"] / P["k_b"]
     c_low, c_high = P["c_b_min"] / P["c_b"], P["c_b_max"] / P["c_b"]
     return constants_layout().assemble({
@@ -254,9 +255,8 @@ def constants(P: VectorView, latency, h: float, lowpass_order, lowpass_corner,
         "settle_rate": ca.fmax(P["identify_settle_rate"], 1e-300),
         "settle_on": P["identify_settle_rate"] > 0,
         "noise_gains": imu_noise.noise_gains(
-            lowpass_order, lowpass_corner, f_lag, prewarped,
-            2.0 * fs * ca.tan(np.pi * P["identify_lowpass_hz"] / fs), P["pitch_blend_time"],
-            P["inclinometer[2]"], ca.fmax(P["gravity"], 1e-9), h),
+            lowpass_order, lowpass_corner, f_lag, band_highpass, band_lowpass,
+            P["pitch_blend_time"], P["inclinometer[2]"], ca.fmax(P["gravity"], 1e-9), h),
     })
 
 
@@ -301,9 +301,9 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
     kept = ca.vertcat(theta_est, S["cov"])
     learned = ca.if_else(learning, candidate, kept)
 
-    fresh = ca.logic_and(ca.logic_and(started, usable), since_bad >= 2.5 * h)
+    three_usable = ca.logic_and(ca.logic_and(started, usable), since_bad >= 2.5 * h)
     variance, count = imu_noise.updated_variance(S["noise"][0], S["noise"][1], base.raw_rate,
-                                                 S["rates"][0], S["rates"][1], fresh, h)
+                                                 S["rates"][0], S["rates"][1], three_usable, h)
     info = noise_information(S["noise_info"], variance, K["noise_gains"], k0, c0, base.M11,
                              forget)
     info = ca.if_else(learning, info, S["noise_info"])
