@@ -43,11 +43,12 @@ equation holds, the filtered signals keep it.
 - the base is excited: the filtered elastic and damping torques at the prior's values,
   ``k₀ θ_f`` and ``c₀ ω_f``, swing with a standard deviation over the last ``EXCITATION_TIME``
   (running first and second moments, ``σ² = E[z²] − E[z]²``, summed over the two) of at least
-  ``identify_min_torque`` — the swing must stand out of the sensors' noise for a while, not in
+  ``identify_min_torque`` and at least :data:`NOISE_EXCITATION` times what the measured IMU
+  noise alone gives there — the swing must stand out of the sensors' noise for a while, not in
   a single noisy sample. The sensors' noise is a tilt and a rate, whatever the machine, so its
-  torque grows with the ground: the default is ``k_b`` times :data:`MIN_TILT_SWING`, about
-  three times the band-passed swing the shipped sensors' noise gives at 10 Hz conditioning
-  (4.6e-5 rad on average; 2.9 kN·m on the shipped machine);
+  torque grows with the ground: the default is ``k_b`` times :data:`MIN_TILT_SWING`, 2.25
+  times the band-passed swing the shipped sensors' noise gives at 10 Hz conditioning (5.3e-5
+  rad; 2.3 kN·m on the shipped machine); the noise's share raises it for a noisier IMU;
 - the update is finite (a non-finite one is discarded).
 
 **The IMU's noise.** Its white noise is in ``θ_f``, ``ω_f`` and (through ``−M_11 α``) in
@@ -83,7 +84,7 @@ from models.vector_layout import VectorLayout, VectorView
 #: Torque scale of the relative regression (N·m).
 TORQUE_SCALE = 1e4
 #: Shortest good-input spell before the estimate learns again (s).
-SETTLE_TIME = 1.0
+SETTLE_TIME = 0.3
 #: Averaging time of the excitation's running mean square (s).
 EXCITATION_TIME = 1.0
 #: Largest share of the tracks' kern at which the base's equation is the spring's (the whole
@@ -91,7 +92,7 @@ EXCITATION_TIME = 1.0
 KERN_SHARE_MAX = 0.9
 #: The band-passed tilt swing (rad) that ``identify_min_torque``'s default asks for, times the
 #: machine file's ``k_b`` (module docstring).
-MIN_TILT_SWING = 1.5e-4
+MIN_TILT_SWING = 1.2e-4
 #: Time constant of the smoothing of the estimate's rate of change (s).
 SETTLING_TIME = 0.1
 #: The prior's covariance, in the relative units of ϑ.
@@ -100,6 +101,10 @@ PRIOR_COVARIANCE = 1.0
 #: ``P N_φφ``): beyond it the band holds more noise than motion, and the correction is scaled
 #: down to it.
 NOISE_SHARE_MAX = 0.5
+#: The least excitation (standard deviation of the band-passed elastic plus damping torque) as
+#: a multiple of what the measured IMU noise alone gives there: a noisier sensor than the
+#: shipped one raises the threshold with it (module docstring).
+NOISE_EXCITATION = 2.25
 #: Default bounds as multiples of the machine file's ``k_b``, ``c_b``.
 BOUND_FACTORS = (0.1, 10.0)
 
@@ -143,8 +148,8 @@ def identification_parameters(machine: Machine) -> tuple[Variable, ...]:
              " identification fits (above the base's rocking mode)", 3.0, "Hz", lo=0.02, hi=90),
         _par("identify_min_torque", "standard deviation over the last second of the base's"
              " band-passed elastic plus damping torque (at k_b, c_b) below which the estimate"
-             " does not learn (default: k_b times 1.5e-4 rad)", MIN_TILT_SWING * k_b, "N.m",
-             lo=0, hi=1e9),
+             " does not learn (default: k_b times 1.2e-4 rad); it also needs 2.25 times the"
+             " swing of the IMU noise it measures", MIN_TILT_SWING * k_b, "N.m", lo=0, hi=1e9),
         _par("identify_settle_rate", "rate of change of the identified k_b (|d ln k_b/dt|,"
              " smoothed over 0.1 s) at which the coupled model hands the soil's part of the"
              " command wholly to w_ext times the IMU's acceleration, in proportion below it"
@@ -281,6 +286,11 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
     moments = ca.if_else(started, S["moments"] + (h / EXCITATION_TIME) * (now - S["moments"]),
                          now)
     spread = ca.sum1(moments[2:4] - moments[0:2] ** 2)
+    three_usable = ca.logic_and(ca.logic_and(started, usable), since_bad >= 2.5 * h)
+    variance, count = imu_noise.updated_variance(S["noise"][0], S["noise"][1], base.raw_rate,
+                                                 S["rates"][0], S["rates"][1], three_usable, h)
+    gains = K["noise_gains"]
+    noise_spread = variance * (k0 * k0 * gains[0] + c0 * c0 * gains[2])
 
     phi = torques / TORQUE_SCALE
     error = y_f / TORQUE_SCALE - ca.dot(phi, theta_est)
@@ -296,14 +306,12 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
     finite = ca.mmax(ca.fabs(candidate)) <= 1e300
     learning = ca.logic_and(
         ca.logic_and(ca.logic_and(P["base_identify"] > 0.5, started), since_bad >= K["settle"]),
-        ca.logic_and(spread >= K["min_spread"], finite),
+        ca.logic_and(ca.logic_and(spread >= K["min_spread"],
+                                  spread >= NOISE_EXCITATION**2 * noise_spread), finite),
     )
     kept = ca.vertcat(theta_est, S["cov"])
     learned = ca.if_else(learning, candidate, kept)
 
-    three_usable = ca.logic_and(ca.logic_and(started, usable), since_bad >= 2.5 * h)
-    variance, count = imu_noise.updated_variance(S["noise"][0], S["noise"][1], base.raw_rate,
-                                                 S["rates"][0], S["rates"][1], three_usable, h)
     info = noise_information(S["noise_info"], variance, K["noise_gains"], k0, c0, base.M11,
                              forget)
     info = ca.if_else(learning, info, S["noise_info"])

@@ -343,10 +343,10 @@ def test_a_real_interrupt_of_an_fmu_run_cleans_up(tmp_path, private_tmp, stop, s
 def test_a_run_on_a_site_s_ground_finds_it_while_it_runs(tmp_path):
     """A user's scenario on a ground twice as stiff as the machine file's (``[base]``), run
     through the FMUs with the design that identifies the ground: by the end of the paper cycle
-    the unit's k_b is within 10 % of the site's (the issue's bound; measured 0.8 %) and its c_b
-    within 15 % (measured 11.6 %: over sixteen noise seeds c_b ends within 10 % in eleven, its
-    mean error −1.9 %, models/README.md §4.3), while the same run without identification keeps
-    the file's values."""
+    the unit's k_b is within 10 % of the site's (the issue's bound; measured 1.1 %) and its c_b
+    within 15 % (measured 12.2 % with this scenario's noise seed: over sixteen seeds c_b ends
+    within 10 % in fourteen, its mean error −2.1 %, models/README.md §4.3), while the same run
+    without identification keeps the file's values."""
     machine = load_machine()
     k_b, c_b = 2.0 * machine.base.k_b, 2.0 * machine.base.c_b
     site = write_site_scenario(tmp_path, 2.0)

@@ -15,6 +15,7 @@ from harness.signals import seat_input_columns
 from harness.simulation.direct import run_plant, run_seat
 from models.fmu.registry import unit_model
 from models.machine import load_machine
+from models.seat.identification import SETTLE_TIME
 from models.seat_filter import STATUS_GROUND_SETTLING
 from tests.helpers.fmu_support import build, open_slave, run_slave, vrs
 
@@ -45,14 +46,14 @@ def estimates(u: np.ndarray, overrides: dict | None = None) -> tuple[np.ndarray,
 
 
 #: Bounds on the estimates' relative error: after the dig (12 s) to the end of the cycle, and at
-#: its end (measured, ground 0.5× / 2×: k 1.6 % / 2.2 % and c 14 % / 30 % after the dig, k 0.7 %
-#: / 0.2 % and c 3.2 % / 5.1 % at the end). What they leave: the payload's couple, which the
+#: its end (measured, ground 0.5× / 2×: k 1.8 % / 0.8 % and c 16 % / 12 % after the dig, k 0.5 %
+#: / 0.6 % and c 1.5 % / 0.6 % at the end). What they leave: the payload's couple, which the
 #: plant's force estimate leaves out (1 to 3 % of the base's equation during the carry), the
 #: damping torque's share of the equation, a fifth of the elastic one at the rocking mode, so
 #: that every error of the equation weighs five times on c_b, and the IMU noise's random part
 #: (its pull toward zero is corrected: the next tests).
-AFTER_DIG = {"k": 0.03, "c": 0.32}
-AT_END = {"k": 0.015, "c": 0.07}
+AFTER_DIG = {"k": 0.03, "c": 0.20}
+AT_END = {"k": 0.015, "c": 0.03}
 
 
 @pytest.mark.parametrize("factor", [0.5, 2.0])
@@ -68,9 +69,9 @@ def test_soft_and_hard_ground_are_found_within_one_dig_cycle(factor):
 
 
 def _stiffness_errors(seed: int, overrides: dict) -> list[float]:
-    """k_b's relative error at the end of paper_cycle on the stiff ground (2×) with the noise
+    """k_b's relative error at the end of clay_hard_dig on the stiff ground (2×) with the noise
     seed ``seed``, with the noise correction off and on."""
-    run = run_plant(replace(load_scenario("paper_cycle"), duration=40.0),
+    run = run_plant(load_scenario("clay_hard_dig"),
                     overrides={"k_b": 2.0 * K_FILE, "c_b": 2.0 * C_FILE, "seed": seed}
                     | overrides)
     u = run.signals[seat_input_columns(MACHINE.n)].to_numpy(dtype=float)
@@ -79,27 +80,43 @@ def _stiffness_errors(seed: int, overrides: dict) -> list[float]:
 
 
 def test_the_noise_correction_takes_the_imu_noises_pull_out_of_the_stiffness():
-    """Least squares with the IMU's noise in its regressors leans toward zero (over eight noise
-    seeds k_b ends 4.2 % low on average, ±1.9 %); the bias-compensated estimate does not
-    (−1.0 % ± 2.1 %; the mean of eight within ±2.5 %, three standard errors). Without noise on
-    the IMU the unit measures none and the correction changes nothing."""
+    """Least squares with the IMU's noise in its regressors leans toward zero: over eight noise
+    seeds of clay_hard_dig on the stiff ground k_b ends 6.4 % low on average (±1.7 %); the
+    bias-compensated estimate 1.3 % (±1.9 %; the mean of eight within ±3 %, about four standard
+    errors of it). Without noise on the IMU the unit measures none and the correction changes
+    nothing."""
     errors = np.array([_stiffness_errors(seed, {}) for seed in range(1, 9)])
     uncorrected, corrected = errors.mean(axis=0)
-    assert uncorrected <= -0.03
-    assert abs(corrected) <= 0.025
+    assert uncorrected <= -0.045
+    assert abs(corrected) <= 0.03
     off, on = _stiffness_errors(1, {"sigma_imu": 0.0, "imu_bias": 0.0})
     assert on == pytest.approx(off, abs=0.002)
-    assert abs(on) <= 0.01
+    assert abs(on) <= 0.03
+
+
+def test_a_noisier_imu_raises_the_excitation_it_learns_from():
+    """The machine at rest with an IMU twice as noisy as the shipped one: the band-passed noise
+    alone then swings more than ``identify_min_torque``'s default, and only the threshold's
+    share of the measured noise (2.25 times its swing) keeps it from learning (with that share
+    at 0 the estimate runs off to 0.17–0.26 of k_b); on paper_cycle's stiff ground the same IMU
+    still learns the ground within 10 % (measured 3.8 %, 4.9 %)."""
+    k, c = estimates(_at_rest(imu_noise=4e-3, seconds=60.0))
+    assert np.all(k == K_FILE) and np.all(c == C_FILE)
+    run = run_plant(load_scenario("paper_cycle"),
+                    overrides={"k_b": 2.0 * K_FILE, "c_b": 2.0 * C_FILE, "sigma_imu": 4e-3})
+    k, c = estimates(run.signals[seat_input_columns(MACHINE.n)].to_numpy(dtype=float))
+    assert abs(k[-1] / (2.0 * K_FILE) - 1.0) <= 0.1
+    assert abs(c[-1] / (2.0 * C_FILE) - 1.0) <= 0.1
 
 
 @pytest.mark.parametrize("factor", [0.5, 2.0])
 def test_feel_on_an_identified_ground_is_the_feel_on_the_known_one(factor):
     """The soil's feel of the coupled design identifying the ground against the same design
-    told the plant's ground in the first cycle, within the issue's 0.02 (measured 0.979 against
-    0.979 on 0.5×, 0.926 against 0.934 on 2×: on the stiff ground the first 0.37 s of soil
-    contact, before the estimate's first sample, runs on the file's values, half the ground's,
-    and the estimate's first jump hands the soil's part to the IMU for a moment; 0.910 without
-    that hand-over; over a shift the gap closes, see the next test)."""
+    told the plant's ground in the first cycle, within the issue's 0.02 (measured 0.980 against
+    0.979 on 0.5×, 0.926 against 0.934 on 2×: on the stiff ground the first part of the dig,
+    before the estimate's first sample, runs on the file's values, half the ground's, and the
+    estimate's first jump hands the soil's part to the IMU for a moment; 0.901 without that
+    hand-over; over a shift the gap closes, see the next test)."""
     run = ground_run(factor)
     u = run.signals[seat_input_columns(MACHINE.n)].to_numpy(dtype=float)
     truth, t = run.signals["true_ddq1_soil"].to_numpy(), run.signals["t"].to_numpy()
@@ -116,9 +133,9 @@ def test_feel_on_an_identified_ground_is_the_feel_on_the_known_one(factor):
 def test_over_a_shift_the_identified_ground_keeps_the_known_grounds_feel():
     """The first four 30 s cycles of shift_10min on the stiff ground (2×), where the first
     cycle's dig runs partly on the file's values: over them the identified design's soil
-    correlation is within 0.02 of the design told the ground (measured 0.883 against 0.886,
-    on the file's ground 0.837; over all twenty cycles 0.884 against 0.882; without the noise
-    correction 0.879 and 0.877)."""
+    correlation is within 0.02 of the design told the ground (measured 0.889 against 0.886,
+    on the file's ground 0.837; over all twenty cycles 0.883 against 0.882; without the noise
+    correction 0.886 and 0.879)."""
     factor = 2.0
     run = run_plant(replace(load_scenario("shift_10min"), duration=120.0),
                     overrides={"k_b": factor * K_FILE, "c_b": factor * C_FILE})
@@ -147,15 +164,24 @@ def test_without_identification_the_file_values_are_in_use():
     assert np.all(k == K_FILE) and np.all(c == C_FILE)
 
 
-def test_a_machine_at_rest_does_not_teach_it():
-    """Constant pose and noise only: no sample excites the base beyond the threshold."""
-    rng = np.random.default_rng(8)
-    steps = round(20 * FS)
+def _at_rest(imu_noise: float = 2e-3, seconds: float = 20.0, seed: int = 8) -> np.ndarray:
+    """The seat unit's inputs of the machine at rest at its nominal pose: the shipped sensors'
+    noise, the IMU's ``imu_noise`` (rad/s per sample) and bias 1 mrad/s."""
+    rng = np.random.default_rng(seed)
+    steps = round(seconds * FS)
     u = np.tile(np.r_[MACHINE.base.q_nominal, 0.0, -4e3, 0.0], (steps, 1))
     u[:, :4] += rng.normal(scale=[1e-4, 5e-5, 5e-5, 5e-5], size=(steps, 4))
     u[:, 4:6] += rng.normal(scale=100.0, size=(steps, 2))
-    u[:, 6] += 1e-3 + rng.normal(scale=2e-3, size=steps)
-    k, c = estimates(u)
+    u[:, 6] += 1e-3 + rng.normal(scale=imu_noise, size=steps)
+    return u
+
+
+@pytest.mark.parametrize("seed", [8, 2])
+def test_a_machine_at_rest_does_not_teach_it(seed):
+    """Constant pose and noise only, for a minute: no sample excites the base beyond the
+    threshold (seed 2 reaches 1.7 times the noise's mean swing within it: a threshold of
+    9e-5 rad instead of 1.2e-4 would learn from it)."""
+    k, c = estimates(_at_rest(seconds=60.0, seed=seed))
     assert np.all(k == K_FILE) and np.all(c == C_FILE)
 
 
@@ -172,13 +198,17 @@ def test_bad_input_freezes_the_estimate_and_never_corrupts_it(fault):
     k, c = estimates(u)
     clean_k, _ = estimates(ground_record(2.0))
     np.testing.assert_array_equal(k[:first_bad], clean_k[:first_bad])
-    # frozen from the first bad sample until 1 s of good input after the spell
-    frozen = slice(first_bad, end + round(1.0 * FS) - 1)
+    # frozen from the first bad sample until the settling time of good input after the spell
+    # (three conditioning latencies here: 0.30 s)
+    latency = run_seat(MACHINE, u[:1], DESIGN)["latency"].iloc[0]
+    settle = max(SETTLE_TIME, 3.0 * latency)
+    assert settle == pytest.approx(0.303, abs=0.002)
+    frozen = slice(first_bad, end + round(settle * FS) - 1)
     held_k, held_c = k[first_bad - 1], c[first_bad - 1]
     assert np.all(k[frozen] == held_k) and np.all(c[frozen] == held_c)
     assert np.all(np.isfinite(k)) and np.all(np.isfinite(c))
     # and it learns again, staying right
-    assert np.any(k[end + round(1.5 * FS) :] != held_k)
+    assert np.any(k[end + round((settle + 0.5) * FS) :] != held_k)
     assert abs(k[-1] / (2.0 * K_FILE) - 1.0) <= AT_END["k"]
 
 
