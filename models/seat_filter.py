@@ -602,10 +602,14 @@ def ground(checks: Safety, signals: Conditioned, model: Decomposed, u: ca.SX, S:
            C: VectorView, P: VectorView, started, n: int, h: float) -> Ground:
     """Stage 3b: the ground's ``k_b``, ``c_b``: identified with ``base_identify``, else the
     parameters (:mod:`models.seat.identification`)."""
+    held = S["held"] > 0.5
     measured = identification.BaseMeasurement(
         theta=signals.q[0], omega=signals.omega, alpha=signals.alpha_imu,
-        drive=ca.sum1(model.sources), M11=model.M[0, 0], raw_rate=checks.clean[n + 2])
-    imu_repeats = ca.logic_and(started, u[n + 2] == S["previous"][n + 2])
+        drive=ca.sum1(model.sources), M11=model.M[0, 0], raw_rate=checks.clean[n + 2],
+        rate_fresh=ca.logic_not(held), rate_spacing=S["held_time"] / h + 1.0)
+    # an internal step that reuses its communication step's inputs repeats them by design
+    imu_repeats = ca.logic_and(ca.logic_and(started, ca.logic_not(held)),
+                               u[n + 2] == S["previous"][n + 2])
     inputs_good = ca.logic_and(checks.all_good, ca.logic_not(imu_repeats))
     on_spring = coupled_model.kern_share(model.tau[0], signals.F[1], P, n) \
         <= identification.KERN_SHARE_MAX

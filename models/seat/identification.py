@@ -35,7 +35,9 @@ equation holds, the filtered signals keep it.
 - ``base_identify`` is 1;
 - for ``SETTLE_TIME`` (or three times the conditioning's latency, if longer) every input has
   been good (finite, in range, not stale), the IMU's rate has not repeated bit for bit from one
-  sample to the next (a frozen or disconnected sensor; a live, noisy one never does), and the
+  communication step to the next (a frozen or disconnected sensor; a live, noisy one never
+  does; internal steps that reuse their communication step's inputs repeat them by design and
+  do not count), and the
   whole track length has pressed on the ground (the ground's moment ``tau[1]`` within
   ``KERN_SHARE_MAX`` of the tracks' kern, :func:`models.seat.coupled.kern_share`: beyond it an
   edge lifts and the equation above no longer holds), so the filters no longer carry a held,
@@ -188,6 +190,11 @@ class BaseMeasurement:
     M11: ca.SX
     raw_rate: ca.SX
     """The IMU's rate as it came in (after the input checks), for its noise."""
+    rate_fresh: ca.SX
+    """1 when ``raw_rate`` is a new sample (0 on an internal step that reuses the inputs of its
+    communication step)."""
+    rate_spacing: ca.SX
+    """Internal steps since the previous new sample (1 when every step brings one)."""
 
 
 @dataclass(frozen=True)
@@ -286,9 +293,12 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
     moments = ca.if_else(started, S["moments"] + (h / EXCITATION_TIME) * (now - S["moments"]),
                          now)
     spread = ca.sum1(moments[2:4] - moments[0:2] ** 2)
-    three_usable = ca.logic_and(ca.logic_and(started, usable), since_bad >= 2.5 * h)
+    spacing = base.rate_spacing
+    three_usable = ca.logic_and(ca.logic_and(ca.logic_and(started, usable), base.rate_fresh),
+                                since_bad >= (2.0 * spacing + 0.5) * h)
     variance, count = imu_noise.updated_variance(S["noise"][0], S["noise"][1], base.raw_rate,
-                                                 S["rates"][0], S["rates"][1], three_usable, h)
+                                                 S["rates"][0], S["rates"][1], three_usable,
+                                                 spacing, h)
     gains = K["noise_gains"]
     noise_spread = variance * (k0 * k0 * gains[0] + c0 * c0 * gains[2])
 
@@ -325,7 +335,9 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
     return GroundEstimate(
         k_b=corrected[0] * k0, c_b=corrected[1] * c0, unsettled=unsettled,
         state=ca.vertcat(learned, since_bad, settling, moments, band_next, corrected, info,
-                         variance, count, base.raw_rate, S["rates"][0]),
+                         variance, count,
+                         ca.if_else(base.rate_fresh, ca.vertcat(base.raw_rate, S["rates"][0]),
+                                    S["rates"])),
     )
 
 

@@ -24,7 +24,9 @@ decade: within 0.2 % of a fine integral).
 
 ``σ²`` itself is measured while the unit runs: the rate's second difference between fresh
 consecutive samples, ``n_k − 2 n_{k−1} + n_{k−2}``, has variance ``6 σ²``, while the base's own
-motion (below 10 Hz) leaves less than a thousandth of it there at 200 Hz.
+motion (below 10 Hz) leaves less than a thousandth of it there at 200 Hz. A master whose
+communication step spans ``m`` internal steps holds each sample ``m`` steps: in the band that
+is white noise of ``m σ²`` per internal step, which is the variance kept.
 """
 
 from __future__ import annotations
@@ -98,13 +100,18 @@ def noise_gains(lowpass_order, lowpass_corner, f_lag, highpass_corner, band_lowp
     return ca.vertcat(*g)
 
 
-def updated_variance(variance, count, rate, previous, before, usable, h: float):
+def updated_variance(variance, count, rate, previous, before, usable, spacing, h: float):
     """The measured noise variance and its sample count after this sample: the second
-    difference of the raw rate (``rate``, ``previous``, ``before``: this and the two samples
-    before) joins the running mean when ``usable`` (the three consecutive and fresh)."""
+    difference of the raw rate (``rate``, ``previous``, ``before``: this and the two new
+    samples before) joins the running mean when ``usable`` (the three consecutive, new and
+    good). A master that steps ``spacing`` internal steps at a time holds each sample that
+    long, which puts ``spacing`` times the noise's power into the band (well below its rate):
+    the variance kept is the one of white noise per internal step with that power,
+    ``spacing · σ²``."""
     second = rate - 2.0 * previous + before
-    weight = ca.fmax(h / VARIANCE_TIME, 1.0 / (count + 1.0))
-    estimate = variance + weight * (second**2 / SECOND_DIFFERENCE_GAIN - variance)
+    weight = ca.fmax(spacing * h / VARIANCE_TIME, 1.0 / (count + 1.0))
+    sample = spacing * second**2 / SECOND_DIFFERENCE_GAIN
+    estimate = variance + weight * (sample - variance)
     finite = ca.fabs(estimate) <= 1e300
     take = ca.logic_and(usable, finite)
     return ca.if_else(take, estimate, variance), ca.if_else(take, count + 1.0, count)

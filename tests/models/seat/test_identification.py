@@ -17,7 +17,14 @@ from models.fmu.registry import unit_model
 from models.machine import load_machine
 from models.seat.identification import SETTLE_TIME
 from models.seat_filter import STATUS_GROUND_SETTLING
-from tests.helpers.fmu_support import build, open_slave, run_slave, vrs
+from tests.helpers.fmu_support import (
+    build,
+    get_outputs,
+    open_slave,
+    run_slave,
+    set_inputs,
+    vrs,
+)
 
 FS = 200.0
 MACHINE = load_machine()
@@ -232,6 +239,36 @@ class SeatSlave:
     def close(self) -> None:
         self.fmu.terminate()
         self.fmu.freeInstance()
+
+
+@pytest.mark.parametrize(("stride", "k_bound", "c_bound"), [(2, 0.03, 0.10), (4, 0.06, 0.20)])
+def test_a_master_stepping_slower_than_the_unit_still_teaches_it(stride, k_bound, c_bound):
+    """An OEM master at 10 ms and 20 ms communication steps: the unit runs two or four internal
+    steps on each step's inputs, which repeat by design, not as a frozen sensor would; the
+    estimate of paper_cycle's stiff ground still comes within the bounds (measured k 0.3 % and
+    c 0.3 % at 10 ms, 3.9 % and 15 % at 20 ms, where the master samples the rocking at 50 Hz;
+    the noise measured between new samples is scaled by the hold, so the correction holds). A
+    frozen IMU on the slower master still freezes the estimate."""
+    u = ground_record(2.0)
+    names = [v.name for v in unit_model("SalientSeat", MACHINE).outputs]
+    frozen_from, frozen_to = round(14.0 * FS), round(16.0 * FS)
+    u_frozen = u.copy()
+    u_frozen[frozen_from:frozen_to, 6] = u[frozen_from, 6]
+    runs = []
+    for record in (u, u_frozen):
+        seat = SeatSlave()
+        rows = []
+        for k in range(0, len(record), stride):
+            set_inputs(seat.slave, seat.model, record[k])
+            seat.fmu.doStep(currentCommunicationPoint=k / FS, communicationStepSize=stride / FS)
+            rows.append(get_outputs(seat.slave, seat.model))
+        seat.close()
+        runs.append(np.array(rows))
+    k = runs[0][:, names.index("k_b_est")] / (2.0 * K_FILE) - 1.0
+    c = runs[0][:, names.index("c_b_est")] / (2.0 * C_FILE) - 1.0
+    assert abs(k[-1]) <= k_bound and abs(c[-1]) <= c_bound
+    held = runs[1][frozen_from // stride + 1 : frozen_to // stride, names.index("k_b_est")]
+    assert np.all(held == held[0]) and held[0] != K_FILE
 
 
 def test_fmu_equals_the_direct_backend_with_every_new_option():
