@@ -44,6 +44,11 @@ GRID_LOW_HZ = 0.005
 VARIANCE_TIME = 10.0
 #: The second difference's variance over the white noise's.
 SECOND_DIFFERENCE_GAIN = 6.0
+#: Once :data:`SPIKE_WARMUP` samples are in, a sample counts at most this many times the
+#: variance so far (a glitch of the sensor, five standard deviations of its second difference;
+#: white noise goes beyond it once in a million samples).
+SPIKE_LIMIT = 25.0
+SPIKE_WARMUP = 200
 
 
 def frequency_grid(h: float) -> np.ndarray:
@@ -107,10 +112,11 @@ def updated_variance(variance, count, rate, previous, before, usable, spacing, h
     good). A master that steps ``spacing`` internal steps at a time holds each sample that
     long, which puts ``spacing`` times the noise's power into the band (well below its rate):
     the variance kept is the one of white noise per internal step with that power,
-    ``spacing · σ²``."""
+    ``spacing · σ²``. A glitch counts at most :data:`SPIKE_LIMIT` times the variance so far."""
     second = rate - 2.0 * previous + before
     weight = ca.fmax(spacing * h / VARIANCE_TIME, 1.0 / (count + 1.0))
     sample = spacing * second**2 / SECOND_DIFFERENCE_GAIN
+    sample = ca.if_else(count >= SPIKE_WARMUP, ca.fmin(sample, SPIKE_LIMIT * variance), sample)
     estimate = variance + weight * (sample - variance)
     finite = ca.fabs(estimate) <= 1e300
     take = ca.logic_and(usable, finite)

@@ -64,12 +64,18 @@ def test_noise_gains_are_the_sums_of_the_paths_impulse_responses(pass_hz, stop_h
     assert expected[3] < 0
 
 
-def test_measured_noise_variance_is_the_white_noises_under_the_bases_motion():
+@pytest.mark.parametrize("glitch", [False, True])
+def test_measured_noise_variance_is_the_white_noises_under_the_bases_motion(glitch):
+    """Under a strong 2 Hz and 7 Hz motion, with a spell of bad input left out, and with a
+    single 0.5 rad/s glitch 5 s before the end (within the rate's range: a good sample), whose
+    three second differences, unlimited, would raise the estimate 31-fold for seconds."""
     rng = np.random.default_rng(3)
     t = np.arange(round(60.0 / H)) * H
     sigma = 0.002
     rate = 0.05 * np.sin(2 * np.pi * 2.0 * t) + 0.02 * np.sin(2 * np.pi * 7.0 * t) \
         + sigma * rng.standard_normal(t.size)
+    if glitch:
+        rate[t.size - round(5.0 / H)] += 0.5
     v, n, r, p, b, u = (ca.SX.sym(name) for name in "vnrpbu")
     step = ca.Function("step", [v, n, r, p, b, u],
                        list(updated_variance(v, n, r, p, b, u, 1.0, H)))
