@@ -117,7 +117,7 @@ def state_layout() -> VectorLayout:
     E[z²] of the filtered elastic and damping torques, the band's filters' states of θ, ω and
     y (high-pass, low-pass), the noise-corrected estimate, the noise's accumulated information
     (``N_φφ`` three entries, ``N_φy`` the stiffness's), the measured IMU noise variance and its
-    sample count, the last two raw IMU rates."""
+    sample count, the last two new raw IMU rates."""
     layout = VectorLayout()
     layout.add("theta", 2)
     layout.add("cov", 4)
@@ -322,8 +322,7 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
     kept = ca.vertcat(theta_est, S["cov"])
     learned = ca.if_else(learning, candidate, kept)
 
-    info = noise_information(S["noise_info"], variance, K["noise_gains"], k0, c0, base.M11,
-                             forget)
+    info = noise_information(S["noise_info"], variance, gains, k0, c0, base.M11, forget)
     info = ca.if_else(learning, info, S["noise_info"])
     corrected = noise_corrected(learned[0:2], ca.reshape(learned[2:6], 2, 2), info, bounds)
     correct = ca.logic_and(P["identify_noise_correction"] > 0.5,
