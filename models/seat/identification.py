@@ -107,6 +107,8 @@ NOISE_SHARE_MAX = 0.5
 #: a multiple of what the measured IMU noise alone gives there: a noisier sensor than the
 #: shipped one raises the threshold with it (module docstring).
 NOISE_EXCITATION = 2.25
+#: The least damping the regression is relative to, as a time times ``k_b`` (s).
+DAMPING_FLOOR_TIME = 1e-12
 #: Default bounds as multiples of the machine file's ``k_b``, ``c_b``.
 BOUND_FACTORS = (0.1, 10.0)
 
@@ -254,8 +256,9 @@ def constants(P: VectorView, latency, h: float, lowpass_order, lowpass_corner,
     fs = 1.0 / h
     band_highpass = 2.0 * fs * ca.tan(np.pi * P["identify_highpass_hz"] / fs)
     band_lowpass = 2.0 * fs * ca.tan(np.pi * P["identify_lowpass_hz"] / fs)
+    c0 = prior_damping(P)
     low, high = P["k_b_min"] / P["k_b"], P["k_b_max"] / P["k_b"]
-    c_low, c_high = P["c_b_min"] / P["c_b"], P["c_b_max"] / P["c_b"]
+    c_low, c_high = P["c_b_min"] / c0, P["c_b_max"] / c0
     return constants_layout().assemble({
         "band": ca.vertcat(butterworth_highpass2(P["identify_highpass_hz"], 1.0 / h),
                            butterworth_lowpass2(P["identify_lowpass_hz"], 1.0 / h)),
@@ -281,7 +284,7 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
     K = constants_layout().view(constant)
     theta_est, cov = S["theta"], ca.reshape(S["cov"], 2, 2)
     since_bad = ca.if_else(usable, S["since_bad"] + h, 0.0)
-    k0, c0 = P["k_b"], P["c_b"]
+    k0, c0 = P["k_b"], prior_damping(P)
     forget = K["forget"]
 
     y = -base.drive - base.M11 * base.alpha
@@ -331,13 +334,22 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
                            S["corrected"])
     settling, unsettled = unsettled_share(S["settling"], S["corrected"][0], corrected[0],
                                           K["settle_rate"], K["settle_on"], h)
+    in_bounds = ca.vertcat(ca.fmin(ca.fmax(corrected[0], bounds[0]), bounds[1]),
+                           ca.fmin(ca.fmax(corrected[1], bounds[2]), bounds[3]))
     return GroundEstimate(
-        k_b=corrected[0] * k0, c_b=corrected[1] * c0, unsettled=unsettled,
+        k_b=in_bounds[0] * k0, c_b=in_bounds[1] * c0, unsettled=unsettled,
         state=ca.vertcat(learned, since_bad, settling, moments, band_next, corrected, info,
                          variance, count,
                          ca.if_else(base.rate_fresh, ca.vertcat(base.raw_rate, S["rates"][0]),
                                     S["rates"])),
     )
+
+
+def prior_damping(P: VectorView):
+    """The damping ``c₀`` the regression is relative to: the parameter ``c_b``, or
+    :data:`DAMPING_FLOOR_TIME` times ``k_b`` where ``c_b`` is 0 (a ground without damping: the
+    default bounds, multiples of 0, then keep the estimate at 0 while ``k_b`` is learnt)."""
+    return ca.fmax(P["c_b"], DAMPING_FLOOR_TIME * P["k_b"])
 
 
 def noise_information(info: ca.SX, variance, gains: ca.SX, k0, c0, M11, forget) -> ca.SX:

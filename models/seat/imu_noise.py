@@ -44,11 +44,11 @@ GRID_LOW_HZ = 0.005
 VARIANCE_TIME = 10.0
 #: The second difference's variance over the white noise's.
 SECOND_DIFFERENCE_GAIN = 6.0
-#: Once :data:`SPIKE_WARMUP` samples are in, a sample counts at most this many times the
-#: variance so far (a glitch of the sensor, five standard deviations of its second difference;
-#: white noise goes beyond it once in a million samples).
+#: Once :data:`SPIKE_WARMUP` samples (0.1 s) are in, a sample counts at most this many times
+#: the variance so far (a glitch of the sensor, five standard deviations of its second
+#: difference; white noise goes beyond it once in a million samples).
 SPIKE_LIMIT = 25.0
-SPIKE_WARMUP = 200
+SPIKE_WARMUP = 20
 
 
 def frequency_grid(h: float) -> np.ndarray:

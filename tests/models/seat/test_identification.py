@@ -166,6 +166,26 @@ def test_estimates_stay_within_their_bounds():
     assert c.max() <= 1.2 * C_FILE * (1 + 1e-12) and c.min() >= 0.9 * C_FILE * (1 - 1e-12)
 
 
+def test_the_estimates_in_use_are_within_their_bounds_from_the_first_sample():
+    """Bounds that leave out the machine file's values: the ground in use (and so the outputs)
+    is the nearest bound until the first sample is learnt from, never the file's value."""
+    k, c = estimates(ground_record(2.0, seconds=12.0),
+                     {"k_b_min": 3.0 * K_FILE, "k_b_max": 30.0 * K_FILE, "c_b_min": 0.0,
+                      "c_b_max": 0.0})
+    assert k[0] == pytest.approx(3.0 * K_FILE, rel=1e-12)
+    assert np.all(k >= 3.0 * K_FILE * (1 - 1e-12)) and np.all(c == 0.0)
+
+
+def test_a_ground_without_damping_still_has_its_stiffness_learnt():
+    """A machine file whose ground has no damping (``c_b = 0``, within its range) and bounds
+    that keep it so: the damping the regression is relative to is floored (k_b × 1e-12 s), so
+    k_b is still learnt (within 5 % on the stiff ground; measured 4.1 %) and c_b stays 0. Before,
+    0/0 bounds silently kept the file's k_b for the whole run."""
+    k, c = estimates(ground_record(2.0), {"c_b": 0.0, "c_b_min": 0.0, "c_b_max": 0.0})
+    assert np.all(np.isfinite(k)) and np.all(c == 0.0)
+    assert abs(k[-1] / (2.0 * K_FILE) - 1.0) <= 0.05
+
+
 def test_without_identification_the_file_values_are_in_use():
     k, c = estimates(ground_record(2.0), {"base_identify": 0})
     assert np.all(k == K_FILE) and np.all(c == C_FILE)
