@@ -9,9 +9,10 @@ step runs, in order, one function per stage:
    ``q1_reading_margin``, ``|F| ≤ F_max``, ``|omega_seat| ≤ omega_seat_max``) and the inputs
    must not be frozen (all bit-identical at the communication points of ``stale_time``:
    internal steps that reuse the inputs of one communication step, ``x["held"]``, neither add to
-   nor reset the count). A bad channel is replaced by its last good value; when the bad spell
-   lasts beyond ``hold_time`` the command fades to zero over ``fade_time``, and ramps back at
-   the same rate when good input returns.
+   nor reset the count), nor the IMU rate a glitch (a jump beyond its measured noise,
+   :func:`models.seat.imu_noise.is_glitch`). A bad channel is replaced by its last good value;
+   when the bad spell lasts beyond ``hold_time`` the command fades to zero over ``fade_time``,
+   and ramps back at the same rate when good input returns.
 2. :func:`conditioning`: the joint angles and the IMU rate pass the bucket-force estimate's
    first-order lag ``F_lag`` (so that every signal is equally late); the study's Butterworth
    low-pass (``buttord`` from ``cond_pass_hz``/``cond_stop_hz``, 3 dB / 25 dB) runs forward only
@@ -100,6 +101,7 @@ STATUS_CONDITIONING_ADJUSTED = 32
 STATUS_INTERNAL = 64
 STATUS_BEYOND_RANGE = 128
 STATUS_GROUND_SETTLING = 256
+STATUS_GLITCH = 512
 #: The share of the soil's part handed to the IMU while the identified ground moves from which
 #: ``status`` reports it (bit 256).
 SETTLING_REPORTED = 0.01
@@ -118,6 +120,7 @@ STATUS_BITS: tuple[tuple[int, str], ...] = (
     (STATUS_BEYOND_RANGE, "coupled model beyond its small-motion range"),
     (STATUS_GROUND_SETTLING, "identified ground still moving: at least 1 % of the soil's part"
                              " from the IMU"),
+    (STATUS_GLITCH, "IMU glitch held: a rate that jumps beyond what its measured noise allows"),
 )
 
 #: States smaller than this are flushed to zero: decaying filter states never become denormal
@@ -302,6 +305,8 @@ def state_layout(n: int) -> VectorLayout:
     layout.add("gain", 1)
     layout.add("held", 1)
     layout.add("held_time", 1)
+    layout.add("glitch", 1)
+    layout.add("rate_run", 1)
     return layout
 
 
@@ -427,11 +432,14 @@ class Safety:
     """The inputs, a bad channel replaced by its last good value."""
     fading: ca.SX
     """Bad input has lasted beyond ``hold_time``, or the gain is not yet back at 1."""
+    glitch: ca.SX
+    """The IMU rate of this sample is held as a glitch."""
     gain: ca.SX
     """The command's fade gain, 0…1."""
     memory: dict
     """Next values of the state parts ``good``, ``previous``, ``bad_time``, ``stale_time``,
-    ``gain``."""
+    ``gain``, ``held``, ``held_time``, ``glitch`` (this sample's IMU rate was held as a
+    glitch) and ``rate_run`` (good new IMU samples in a row, up to 2)."""
 
 
 def safety(u: ca.SX, S: VectorView, P: VectorView, n: int, h: float) -> Safety:
@@ -444,16 +452,26 @@ def safety(u: ca.SX, S: VectorView, P: VectorView, n: int, h: float) -> Safety:
     lower = ca.vertcat(q_min, -P["F_max"], -P["F_max"], -P["omega_seat_max"])
     upper = ca.vertcat(q_max, P["F_max"], P["F_max"], P["omega_seat_max"])
     in_range = [ca.logic_and(u[i] >= lower[i], u[i] <= upper[i]) for i in range(channels)]
-    unchanged = _all([S["started"] > 0.5] + [u[i] == S["previous"][i] for i in range(channels)])
     held = S["held"] > 0.5  # the inputs of this communication step again: no new evidence
+    # an IMU rate that jumps beyond what its measured noise allows is a glitch: held like a bad
+    # sample (status bit 512), so that it never reaches the conditioning or the integrated pitch;
+    # only after two good new samples (a jump that stays is a step, and is taken at the next
+    # one; the rates compared start again after any bad sample)
+    jump = identification.rate_glitch(u[n + 2], S["ground"], S["held_time"] / h + 1.0)
+    glitch = ca.if_else(held, S["glitch"] > 0.5,
+                        _all([S["started"] > 0.5, jump, S["rate_run"] >= 2]))
+    unchanged = _all([S["started"] > 0.5] + [u[i] == S["previous"][i] for i in range(channels)])
     since_point = S["held_time"] + h
     stale_time = ca.if_else(held, S["stale_time"],
                             ca.if_else(unchanged, S["stale_time"] + since_point, 0.0))
     held_time = ca.if_else(held, since_point, 0.0)
     stale = ca.logic_and(P["stale_time"] > 0, stale_time >= P["stale_time"])
     good = [_all([finite[i], in_range[i], ca.logic_not(stale)]) for i in range(channels)]
+    good[n + 2] = ca.logic_and(good[n + 2], ca.logic_not(glitch))
     all_good = _all(good)
     clean = ca.vertcat(*[ca.if_else(good[i], u[i], S["good"][i]) for i in range(channels)])
+    rate_run = ca.if_else(held, S["rate_run"],
+                          ca.if_else(good[n + 2], ca.fmin(S["rate_run"] + 1.0, 2.0), 0.0))
     bad_time = ca.if_else(all_good, 0.0, S["bad_time"] + h)
     fading = bad_time > P["hold_time"]
     rate = h / P["fade_time"]
@@ -461,9 +479,10 @@ def safety(u: ca.SX, S: VectorView, P: VectorView, n: int, h: float) -> Safety:
     fading = ca.logic_or(fading, gain < 1.0)  # until the command is fully back
     previous = ca.vertcat(*[ca.if_else(finite[i], u[i], S["previous"][i])
                             for i in range(channels)])
-    return Safety(finite, in_range, stale, all_good, clean, fading, gain, {
+    return Safety(finite, in_range, stale, all_good, clean, fading, glitch, gain, {
         "good": clean, "previous": previous, "bad_time": bad_time, "stale_time": stale_time,
-        "gain": gain, "held": 0.0, "held_time": held_time,
+        "gain": gain, "held": 0.0, "held_time": held_time, "glitch": glitch,
+        "rate_run": rate_run,
     })
 
 
@@ -606,7 +625,8 @@ def ground(checks: Safety, signals: Conditioned, model: Decomposed, u: ca.SX, S:
     measured = identification.BaseMeasurement(
         theta=signals.q[0], omega=signals.omega, alpha=signals.alpha_imu,
         drive=ca.sum1(model.sources), M11=model.M[0, 0], raw_rate=checks.clean[n + 2],
-        rate_fresh=ca.logic_not(held), rate_spacing=S["held_time"] / h + 1.0)
+        rate_fresh=ca.logic_not(held), rate_spacing=S["held_time"] / h + 1.0,
+        rate_restart=ca.logic_and(S["rate_run"] < 0.5, ca.logic_not(held)))
     # an internal step that reuses its communication step's inputs repeats them by design
     imu_repeats = ca.logic_and(ca.logic_and(started, ca.logic_not(held)),
                                u[n + 2] == S["previous"][n + 2])
@@ -789,7 +809,7 @@ def guarded_outputs(values: list, derived: list, checks: Safety, command: Comman
               + STATUS_LIMITED * command.limited
               + STATUS_CONDITIONING_ADJUSTED * (C["adjusted"] > 0.5)
               + STATUS_INTERNAL * internal_bad + STATUS_BEYOND_RANGE * transfer.beyond
-              + STATUS_GROUND_SETTLING * transfer.settling)
+              + STATUS_GROUND_SETTLING * transfer.settling + STATUS_GLITCH * checks.glitch)
     return ca.vertcat(*safe[: len(values)], status, *safe[len(values):])
 
 

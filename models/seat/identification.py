@@ -197,6 +197,9 @@ class BaseMeasurement:
     communication step)."""
     rate_spacing: ca.SX
     """Internal steps since the previous new sample (1 when every step brings one)."""
+    rate_restart: ca.SX
+    """1 on the first new sample after a bad one (a glitch included): the rates kept start
+    again from it."""
 
 
 @dataclass(frozen=True)
@@ -340,9 +343,21 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
         k_b=in_bounds[0] * k0, c_b=in_bounds[1] * c0, unsettled=unsettled,
         state=ca.vertcat(learned, since_bad, settling, moments, band_next, corrected, info,
                          variance, count,
-                         ca.if_else(base.rate_fresh, ca.vertcat(base.raw_rate, S["rates"][0]),
-                                    S["rates"])),
+                         ca.if_else(base.rate_restart, ca.vertcat(base.raw_rate, base.raw_rate),
+                                    ca.if_else(base.rate_fresh,
+                                               ca.vertcat(base.raw_rate, S["rates"][0]),
+                                               S["rates"]))),
     )
+
+
+def rate_glitch(rate, state: ca.SX, spacing):
+    """1 when the raw IMU ``rate`` jumps from the last two new rates (in the identification's
+    ``state``) by a second difference beyond what the measured noise allows
+    (:func:`models.seat.imu_noise.is_glitch`): an implausible sample, which the input checks
+    then treat as out of range. ``spacing``: internal steps per new sample."""
+    S = state_layout().view(state)
+    return imu_noise.is_glitch(rate, S["rates"][0], S["rates"][1], S["noise"][0],
+                               S["noise"][1], spacing)
 
 
 def prior_damping(P: VectorView):

@@ -49,6 +49,10 @@ SECOND_DIFFERENCE_GAIN = 6.0
 #: difference; white noise goes beyond it once in a million samples).
 SPIKE_LIMIT = 25.0
 SPIKE_WARMUP = 20
+#: The least second difference of the rate (rad/s) that counts as a glitch, whatever the
+#: measured noise: above any the machine's own motion gives in the shipped scenarios (at most
+#: 0.006 rad/s), below the shipped sensor's noise limit (0.025 rad/s).
+GLITCH_FLOOR = 0.01
 
 
 def frequency_grid(h: float) -> np.ndarray:
@@ -103,6 +107,18 @@ def noise_gains(lowpass_order, lowpass_corner, f_lag, highpass_corner, band_lowp
         g[2] = g[2] + W
         g[3] = g[3] + W * d_w * q_im
     return ca.vertcat(*g)
+
+
+def is_glitch(rate, previous, before, variance, count, spacing):
+    """1 when, once :data:`SPIKE_WARMUP` samples are in, the squared second difference of the
+    raw rate over three new samples exceeds :data:`SPIKE_LIMIT` times the measured white
+    noise's (``variance / spacing``, the measured variance without the hold's scaling) and
+    :data:`GLITCH_FLOOR` squared: a glitch of the sensor. The machine's own motion stays below
+    a fifteenth of the noise's limit in every shipped scenario, on grounds 0.5 to 3 times the
+    file's and on machines of 6 t and 20 t."""
+    second = rate - 2.0 * previous + before
+    limit = ca.fmax(SPIKE_LIMIT * SECOND_DIFFERENCE_GAIN * variance / spacing, GLITCH_FLOOR**2)
+    return ca.logic_and(count >= SPIKE_WARMUP, second**2 > limit)
 
 
 def updated_variance(variance, count, rate, previous, before, usable, spacing, h: float):

@@ -48,9 +48,11 @@ from models.fmu.model_description import GRID_TOLERANCE, MAX_COMMUNICATION_STEP
 from models.fmu.registry import unit_model
 from models.fmu.step_model import order_violations
 from models.machine import load_machine
+from models.seat.imu_noise import GLITCH_FLOOR
 from models.seat_filter import (
     STATUS_CONDITIONING_ADJUSTED,
     STATUS_FADING,
+    STATUS_GLITCH,
     STATUS_INTERNAL,
     STATUS_NONFINITE,
     STATUS_OUT_OF_RANGE,
@@ -282,7 +284,16 @@ def check_status(seat, u: np.ndarray, y: np.ndarray, p: np.ndarray) -> None:
         assert not stale[run <= limit - 1].any()
     else:
         assert not stale.any()
-    bad_run = run_lengths(flags["nonfinite"] | flags["range"] | stale)
+    # a glitch (bit 512) is an IMU rate that jumps: never two new samples in a row, and each a
+    # second difference of the raw rate beyond the least one that counts
+    glitch = (status & STATUS_GLITCH) > 0
+    flagged = np.flatnonzero(glitch)
+    assert not np.any(np.diff(flagged) == 1)
+    rate = u[:, -1]
+    assert np.all(flagged >= 2)
+    second = rate[flagged] - 2.0 * rate[flagged - 1] + rate[flagged - 2]
+    assert np.all(np.abs(second) > GLITCH_FLOOR)
+    bad_run = run_lengths(flags["nonfinite"] | flags["range"] | stale | glitch)
     fading = (status & STATUS_FADING) > 0
     surely, possibly = expected_fading(bad_run, P["hold_time"], P["fade_time"])
     assert fading[surely].all()

@@ -16,7 +16,7 @@ from harness.simulation.direct import run_plant, run_seat
 from models.fmu.registry import unit_model
 from models.machine import load_machine
 from models.seat.identification import SETTLE_TIME
-from models.seat_filter import STATUS_GROUND_SETTLING
+from models.seat_filter import STATUS_FADING, STATUS_GLITCH, STATUS_GROUND_SETTLING
 from tests.helpers.fmu_support import (
     build,
     get_outputs,
@@ -164,6 +164,42 @@ def test_estimates_stay_within_their_bounds():
                                           "c_b_max": 1.2 * C_FILE})
     assert k.max() == pytest.approx(1.5 * K_FILE, rel=1e-12)
     assert c.max() <= 1.2 * C_FILE * (1 + 1e-12) and c.min() >= 0.9 * C_FILE * (1 - 1e-12)
+
+
+@pytest.mark.parametrize("at", [0.5, 14.0])
+def test_a_glitch_of_the_imu_is_held_out(at):
+    """One sample of the IMU rate at 9.99 rad/s (within omega_seat_max, so no range check sees
+    it), in the first second or after the dig: it would reach the integrated pitch and the
+    regressors for seconds (k_b ended at 0.28 of the truth), or the noise measurement (it never
+    learnt). Its second difference is far beyond what the measured noise allows, so it is held
+    like a bad sample (status bit 512 on that sample only) and the estimate ends as without
+    it, within 0.5 %."""
+    u = ground_record(2.0)
+    glitched = u.copy()
+    k_at = round(at * FS)
+    glitched[k_at, 6] = 9.99
+    seat = run_seat(MACHINE, glitched, DESIGN)
+    clean_k, clean_c = estimates(u)
+    assert seat["k_b_est"].iloc[-1] == pytest.approx(clean_k[-1], rel=0.005)
+    assert seat["c_b_est"].iloc[-1] == pytest.approx(clean_c[-1], rel=0.005)
+    flagged = np.flatnonzero(seat["status"].to_numpy().astype(int) & STATUS_GLITCH)
+    assert flagged.tolist() == [k_at]
+
+
+def test_a_step_of_a_noise_free_imu_is_taken_one_sample_late_not_held():
+    """A noise-free IMU (a slow 0.5 Hz swing, nothing to measure as noise: the glitch limit is
+    its floor) that steps by 0.1 rad/s: the first sample of the new level is held as a glitch,
+    the next is taken (a jump that stays is a step), and the unit goes on with good input (no
+    glitch and no fading after that sample)."""
+    steps = round(4.0 * FS)
+    u = np.tile(np.r_[MACHINE.base.q_nominal, 0.0, -4e3, 0.0], (steps, 1))
+    u[:, 6] = 0.01 * np.sin(2 * np.pi * 0.5 * np.arange(steps) / FS)
+    jump = round(2.0 * FS)
+    u[jump:, 6] += 0.1
+    seat = run_seat(MACHINE, u, DESIGN | {"base_identify": 0})  # the check is the input's
+    status = seat["status"].to_numpy().astype(int)
+    assert np.flatnonzero(status & STATUS_GLITCH).tolist() == [jump]
+    assert not np.any(status & STATUS_FADING)
 
 
 def test_the_estimates_in_use_are_within_their_bounds_from_the_first_sample():
