@@ -434,6 +434,12 @@ class Safety:
     """Bad input has lasted beyond ``hold_time``, or the gain is not yet back at 1."""
     glitch: ca.SX
     """The IMU rate of this sample is held as a glitch."""
+    rate_second: ca.SX
+    """The raw IMU rate's second difference over the last three new samples."""
+    held: ca.SX
+    """This internal step reuses its communication step's inputs."""
+    spacing: ca.SX
+    """Internal steps since the previous new sample."""
     gain: ca.SX
     """The command's fade gain, 0…1."""
     memory: dict
@@ -457,7 +463,8 @@ def safety(u: ca.SX, S: VectorView, P: VectorView, n: int, h: float) -> Safety:
     # sample (status bit 512), so that it never reaches the conditioning or the integrated pitch;
     # only after two good new samples (a jump that stays is a step, and is taken at the next
     # one; the rates compared start again after any bad sample)
-    jump = identification.rate_glitch(u[n + 2], S["ground"], S["held_time"] / h + 1.0)
+    spacing = S["held_time"] / h + 1.0
+    jump, rate_second = identification.rate_glitch(u[n + 2], S["ground"], spacing)
     glitch = ca.if_else(held, S["glitch"] > 0.5,
                         _all([S["started"] > 0.5, jump, S["rate_run"] >= 2]))
     unchanged = _all([S["started"] > 0.5] + [u[i] == S["previous"][i] for i in range(channels)])
@@ -479,7 +486,8 @@ def safety(u: ca.SX, S: VectorView, P: VectorView, n: int, h: float) -> Safety:
     fading = ca.logic_or(fading, gain < 1.0)  # until the command is fully back
     previous = ca.vertcat(*[ca.if_else(finite[i], u[i], S["previous"][i])
                             for i in range(channels)])
-    return Safety(finite, in_range, stale, all_good, clean, fading, glitch, gain, {
+    return Safety(finite, in_range, stale, all_good, clean, fading, glitch, rate_second, held,
+                  spacing, gain, {
         "good": clean, "previous": previous, "bad_time": bad_time, "stale_time": stale_time,
         "gain": gain, "held": 0.0, "held_time": held_time, "glitch": glitch,
         "rate_run": rate_run,
@@ -621,15 +629,14 @@ def ground(checks: Safety, signals: Conditioned, model: Decomposed, u: ca.SX, S:
            C: VectorView, P: VectorView, started, n: int, h: float) -> Ground:
     """Stage 3b: the ground's ``k_b``, ``c_b``: identified with ``base_identify``, else the
     parameters (:mod:`models.seat.identification`)."""
-    held = S["held"] > 0.5
+    fresh = ca.logic_not(checks.held)
     measured = identification.BaseMeasurement(
         theta=signals.q[0], omega=signals.omega, alpha=signals.alpha_imu,
         drive=ca.sum1(model.sources), M11=model.M[0, 0], raw_rate=checks.clean[n + 2],
-        rate_fresh=ca.logic_not(held), rate_spacing=S["held_time"] / h + 1.0,
-        rate_restart=ca.logic_and(S["rate_run"] < 0.5, ca.logic_not(held)))
+        rate_second=checks.rate_second, rate_fresh=fresh, rate_spacing=checks.spacing,
+        rate_restart=ca.logic_and(S["rate_run"] < 0.5, fresh))
     # an internal step that reuses its communication step's inputs repeats them by design
-    imu_repeats = ca.logic_and(ca.logic_and(started, ca.logic_not(held)),
-                               u[n + 2] == S["previous"][n + 2])
+    imu_repeats = ca.logic_and(ca.logic_and(started, fresh), u[n + 2] == S["previous"][n + 2])
     inputs_good = ca.logic_and(checks.all_good, ca.logic_not(imu_repeats))
     on_spring = coupled_model.kern_share(model.tau[0], signals.F[1], P, n) \
         <= identification.KERN_SHARE_MAX

@@ -192,6 +192,9 @@ class BaseMeasurement:
     M11: ca.SX
     raw_rate: ca.SX
     """The IMU's rate as it came in (after the input checks), for its noise."""
+    rate_second: ca.SX
+    """The raw rate's second difference over the last three new samples (:func:`rate_glitch`).
+    """
     rate_fresh: ca.SX
     """1 when ``raw_rate`` is a new sample (0 on an internal step that reuses the inputs of its
     communication step)."""
@@ -302,9 +305,8 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
     spacing = base.rate_spacing
     three_usable = ca.logic_and(ca.logic_and(ca.logic_and(started, usable), base.rate_fresh),
                                 since_bad >= (2.0 * spacing + 0.5) * h)
-    variance, count = imu_noise.updated_variance(S["noise"][0], S["noise"][1], base.raw_rate,
-                                                 S["rates"][0], S["rates"][1], three_usable,
-                                                 spacing, h)
+    variance, count = imu_noise.updated_variance(S["noise"][0], S["noise"][1],
+                                                 base.rate_second, three_usable, spacing, h)
     gains = K["noise_gains"]
     noise_spread = variance * (k0 * k0 * gains[0] + c0 * c0 * gains[2])
 
@@ -316,8 +318,7 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
     cov_new = (cov - gain @ P_phi.T) / forget
     cov_new = 0.5 * (cov_new + cov_new.T)
     bounds = K["bounds"]
-    theta_new = ca.vertcat(ca.fmin(ca.fmax(theta_new[0], bounds[0]), bounds[1]),
-                           ca.fmin(ca.fmax(theta_new[1], bounds[2]), bounds[3]))
+    theta_new = _bounded(theta_new, bounds)
     candidate = ca.vertcat(theta_new, ca.vec(cov_new))
     finite = ca.mmax(ca.fabs(candidate)) <= 1e300
     learning = ca.logic_and(
@@ -337,8 +338,7 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
                            S["corrected"])
     settling, unsettled = unsettled_share(S["settling"], S["corrected"][0], corrected[0],
                                           K["settle_rate"], K["settle_on"], h)
-    in_bounds = ca.vertcat(ca.fmin(ca.fmax(corrected[0], bounds[0]), bounds[1]),
-                           ca.fmin(ca.fmax(corrected[1], bounds[2]), bounds[3]))
+    in_bounds = _bounded(corrected, bounds)
     return GroundEstimate(
         k_b=in_bounds[0] * k0, c_b=in_bounds[1] * c0, unsettled=unsettled,
         state=ca.vertcat(learned, since_bad, settling, moments, band_next, corrected, info,
@@ -351,13 +351,13 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
 
 
 def rate_glitch(rate, state: ca.SX, spacing):
-    """1 when the raw IMU ``rate`` jumps from the last two new rates (in the identification's
-    ``state``) by a second difference beyond what the measured noise allows
-    (:func:`models.seat.imu_noise.is_glitch`): an implausible sample, which the input checks
-    then treat as out of range. ``spacing``: internal steps per new sample."""
+    """``(glitch, second)``: the second difference of the raw IMU ``rate`` from the last two new
+    rates (in the identification's ``state``), and whether it is beyond what the measured noise
+    allows (:func:`models.seat.imu_noise.is_glitch`): an implausible sample, which the input
+    checks then hold. ``spacing``: internal steps per new sample."""
     S = state_layout().view(state)
-    return imu_noise.is_glitch(rate, S["rates"][0], S["rates"][1], S["noise"][0],
-                               S["noise"][1], spacing)
+    second = rate - 2.0 * S["rates"][0] + S["rates"][1]
+    return imu_noise.is_glitch(second, S["noise"][0], S["noise"][1], spacing), second
 
 
 def prior_damping(P: VectorView):
@@ -395,6 +395,11 @@ def noise_corrected(theta_ls: ca.SX, cov: ca.SX, info: ca.SX, bounds: ca.SX) -> 
     det_A = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
     theta = ca.vertcat(A[1, 1] * rhs[0] - A[0, 1] * rhs[1],
                        A[0, 0] * rhs[1] - A[1, 0] * rhs[0]) / det_A
+    return _bounded(theta, bounds)
+
+
+def _bounded(theta: ca.SX, bounds: ca.SX) -> ca.SX:
+    """``ϑ`` clipped to the bounds ``(k low, k high, c low, c high)``."""
     return ca.vertcat(ca.fmin(ca.fmax(theta[0], bounds[0]), bounds[1]),
                       ca.fmin(ca.fmax(theta[1], bounds[2]), bounds[3]))
 

@@ -109,27 +109,25 @@ def noise_gains(lowpass_order, lowpass_corner, f_lag, highpass_corner, band_lowp
     return ca.vertcat(*g)
 
 
-def is_glitch(rate, previous, before, variance, count, spacing):
-    """1 when, once :data:`SPIKE_WARMUP` samples are in, the squared second difference of the
-    raw rate over three new samples exceeds :data:`SPIKE_LIMIT` times the measured white
-    noise's (``variance / spacing``, the measured variance without the hold's scaling) and
-    :data:`GLITCH_FLOOR` squared: a glitch of the sensor. The machine's own motion stays below
-    a fifteenth of the noise's limit in every shipped scenario, on grounds 0.5 to 3 times the
-    file's and on machines of 6 t and 20 t."""
-    second = rate - 2.0 * previous + before
+def is_glitch(second, variance, count, spacing):
+    """1 when, once :data:`SPIKE_WARMUP` samples are in, the squared second difference ``second``
+    of the raw rate over three new samples exceeds :data:`SPIKE_LIMIT` times the measured
+    white noise's (``variance / spacing``, the measured variance without the hold's scaling)
+    and :data:`GLITCH_FLOOR` squared: a glitch of the sensor. The machine's own motion stays
+    below a fifteenth of the noise's limit in every shipped scenario, on grounds 0.5 to 3
+    times the file's and on machines of 6 t and 20 t."""
     limit = ca.fmax(SPIKE_LIMIT * SECOND_DIFFERENCE_GAIN * variance / spacing, GLITCH_FLOOR**2)
     return ca.logic_and(count >= SPIKE_WARMUP, second**2 > limit)
 
 
-def updated_variance(variance, count, rate, previous, before, usable, spacing, h: float):
-    """The measured noise variance and its sample count after this sample: the second
-    difference of the raw rate (``rate``, ``previous``, ``before``: this and the two new
-    samples before) joins the running mean when ``usable`` (the three consecutive, new and
-    good). A master that steps ``spacing`` internal steps at a time holds each sample that
-    long, which puts ``spacing`` times the noise's power into the band (well below its rate):
-    the variance kept is the one of white noise per internal step with that power,
-    ``spacing · σ²``. A glitch counts at most :data:`SPIKE_LIMIT` times the variance so far."""
-    second = rate - 2.0 * previous + before
+def updated_variance(variance, count, second, usable, spacing, h: float):
+    """The measured noise variance and its sample count after this sample: the second difference
+    ``second`` of the raw rate over this and the two new samples before joins the running
+    mean when ``usable`` (the three consecutive, new and good). A master that steps
+    ``spacing`` internal steps at a time holds each sample that long, which puts ``spacing``
+    times the noise's power into the band (well below its rate): the variance kept is the
+    one of white noise per internal step with that power, ``spacing · σ²``. A glitch counts
+    at most :data:`SPIKE_LIMIT` times the variance so far."""
     weight = ca.fmax(spacing * h / VARIANCE_TIME, 1.0 / (count + 1.0))
     sample = spacing * second**2 / SECOND_DIFFERENCE_GAIN
     sample = ca.if_else(count >= SPIKE_WARMUP, ca.fmin(sample, SPIKE_LIMIT * variance), sample)

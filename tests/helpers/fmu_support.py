@@ -96,13 +96,16 @@ def get_outputs(slave: Slave, model: StepModel) -> np.ndarray:
     return np.array(out)
 
 
-def run_slave(slave: Slave, model: StepModel, u: np.ndarray, first: int = 0) -> np.ndarray:
-    """doStep over the rows of ``u`` (from step ``first``); the outputs after each step."""
+def run_slave(slave: Slave, model: StepModel, u: np.ndarray, first: int = 0,
+              stride: int = 1) -> np.ndarray:
+    """doStep over the rows of ``u`` (from step ``first``); the outputs after each step. With
+    ``stride`` > 1 a master with communication steps of ``stride`` internal steps: it sets
+    every ``stride``-th row and the unit holds it over the step."""
     rows = []
-    for k, row in enumerate(u, start=first):
-        set_inputs(slave, model, row)
-        slave.fmu.doStep(currentCommunicationPoint=k * model.step_size,
-                         communicationStepSize=model.step_size)
+    for k in range(0, len(u), stride):
+        set_inputs(slave, model, u[k])
+        slave.fmu.doStep(currentCommunicationPoint=(first + k) * model.step_size,
+                         communicationStepSize=stride * model.step_size)
         rows.append(get_outputs(slave, model))
     return np.array(rows)
 

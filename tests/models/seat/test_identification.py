@@ -17,14 +17,7 @@ from models.fmu.registry import unit_model
 from models.machine import load_machine
 from models.seat.identification import SETTLE_TIME
 from models.seat_filter import STATUS_FADING, STATUS_GLITCH, STATUS_GROUND_SETTLING
-from tests.helpers.fmu_support import (
-    build,
-    get_outputs,
-    open_slave,
-    run_slave,
-    set_inputs,
-    vrs,
-)
+from tests.helpers.fmu_support import build, open_slave, run_slave, vrs
 
 FS = 200.0
 MACHINE = load_machine()
@@ -313,13 +306,8 @@ def test_a_master_stepping_slower_than_the_unit_still_teaches_it(stride, k_bound
     runs = []
     for record in (u, u_frozen):
         seat = SeatSlave()
-        rows = []
-        for k in range(0, len(record), stride):
-            set_inputs(seat.slave, seat.model, record[k])
-            seat.fmu.doStep(currentCommunicationPoint=k / FS, communicationStepSize=stride / FS)
-            rows.append(get_outputs(seat.slave, seat.model))
+        runs.append(run_slave(seat.slave, seat.model, record, stride=stride))
         seat.close()
-        runs.append(np.array(rows))
     k = runs[0][:, names.index("k_b_est")] / (2.0 * K_FILE) - 1.0
     c = runs[0][:, names.index("c_b_est")] / (2.0 * C_FILE) - 1.0
     assert abs(k[-1]) <= k_bound and abs(c[-1]) <= c_bound

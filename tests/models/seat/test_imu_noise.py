@@ -78,7 +78,7 @@ def test_measured_noise_variance_is_the_white_noises_under_the_bases_motion(glit
         rate[t.size - round(5.0 / H)] += 0.5
     v, n, r, p, b, u = (ca.SX.sym(name) for name in "vnrpbu")
     step = ca.Function("step", [v, n, r, p, b, u],
-                       list(updated_variance(v, n, r, p, b, u, 1.0, H)))
+                       list(updated_variance(v, n, r - 2.0 * p + b, u, 1.0, H)))
     variance, count = 0.0, 0.0
     for k in range(2, t.size):
         usable = 0.0 if 3000 <= k < 4000 else 1.0  # a spell of bad input is left out
