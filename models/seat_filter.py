@@ -632,17 +632,16 @@ def ground(checks: Safety, signals: Conditioned, model: Decomposed, u: ca.SX, S:
     fresh = ca.logic_not(checks.held)
     measured = identification.BaseMeasurement(
         theta=signals.q[0], omega=signals.omega, alpha=signals.alpha_imu,
-        drive=ca.sum1(model.sources), M11=model.M[0, 0], raw_rate=checks.clean[n + 2],
+        moment=coupled_model.linear_ground_moment(model.tau[0], signals.F[1], P, n),
+        M11=model.M[0, 0], raw_rate=checks.clean[n + 2],
         rate_second=checks.rate_second, rate_fresh=fresh, rate_spacing=checks.spacing,
         rate_restart=ca.logic_and(S["rate_run"] < 0.5, fresh))
     # an internal step that reuses its communication step's inputs repeats them by design
     imu_repeats = ca.logic_and(ca.logic_and(started, fresh), u[n + 2] == S["previous"][n + 2])
     inputs_good = ca.logic_and(checks.all_good, ca.logic_not(imu_repeats))
-    on_spring = coupled_model.kern_share(model.tau[0], signals.F[1], P, n) \
-        <= identification.KERN_SHARE_MAX
-    estimate = identification.identify_ground(S["ground"], measured,
-                                              ca.logic_and(inputs_good, on_spring), started, P,
-                                              C["identify"], h)
+    kern = coupled_model.kern_share(model.tau[0], signals.F[1], P, n)
+    estimate = identification.identify_ground(S["ground"], measured, inputs_good, kern,
+                                              started, P, C["identify"], h)
     identify = P["base_identify"] > 0.5
     return Ground(ca.if_else(identify, estimate.k_b, P["k_b"]),
                   ca.if_else(identify, estimate.c_b, P["c_b"]),

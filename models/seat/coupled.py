@@ -107,6 +107,15 @@ def kern_share(tau1, F_y, P: VectorView, n: int) -> ca.SX:
     return ca.fabs(tau1 - load * P["track_centre"]) / (KERN * load * P["track_length"])
 
 
+def linear_ground_moment(tau1, F_y, P: VectorView, n: int) -> ca.SX:
+    """The moment of the ground's linear law (the base spring-damper) that gives the ground's
+    moment ``tau1`` under the load ``W − F_y``: ``tau1`` itself while the whole track length
+    presses on the ground, through the inverse of the one-sided law beyond the kern."""
+    load = ca.fmax(machine_weight(P, n) - F_y, LOAD_FLOOR)
+    return ca.if_else(kern_share(tau1, F_y, P, n) <= 1.0, tau1,
+                      linear_moment_for(tau1, load, P["track_length"], P["track_centre"]))
+
+
 def ground_residual(tau1, F_y, base_spring, base_rate, c_b, P: VectorView, n: int) -> ca.SX:
     """The ground's moment on the soil's deflection beyond its linear law (module docstring):
     ``g(run) − g(twin)``, ``g = M − M_lin`` the one-sided contact's departure from the spring.
@@ -118,9 +127,7 @@ def ground_residual(tau1, F_y, base_spring, base_rate, c_b, P: VectorView, n: in
     stand on the whole track length."""
     length, centre = P["track_length"], P["track_centre"]
     weight = machine_weight(P, n)
-    run_load = ca.fmax(weight - F_y, LOAD_FLOOR)
-    run_linear = ca.if_else(kern_share(tau1, F_y, P, n) <= 1.0, tau1,
-                            linear_moment_for(tau1, run_load, length, centre))
+    run_linear = linear_ground_moment(tau1, F_y, P, n)
     twin_linear = run_linear + base_spring + c_b * base_rate
     twin_moment, _ = track_moment(twin_linear, weight, length, centre)
     twin_kern = ca.fabs(twin_linear - weight * centre) / (weight * length)

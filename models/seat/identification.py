@@ -9,6 +9,10 @@ is linear in both unknowns while the whole track length presses on the ground:
 
 with ``d`` the model's driving torque (all sources) and ``b`` the spring's rest moment
 (``−k_b q_1,rest``) and whatever constant the sensors add (the gyro's bias through the blend).
+``d + M_11 α`` is the model's ground moment ``tau[1]``; where an edge of the tracks has lifted,
+``y`` is minus the moment of the linear law that gives it, through the inverse of the tracks'
+one-sided law (:func:`models.seat.coupled.linear_ground_moment`; inside the kern it is
+``tau[1]`` itself), and the equation holds again.
 The same band-pass — a 2nd-order Butterworth high-pass at ``identify_highpass_hz`` then a
 2nd-order Butterworth low-pass at ``identify_lowpass_hz`` — on ``y``, ``θ`` and ``ω`` keeps the
 equation (it is linear) and removes ``b``, the slow drift of the integrated rate and the slow
@@ -39,9 +43,15 @@ equation holds, the filtered signals keep it.
   does; internal steps that reuse their communication step's inputs repeat them by design and
   do not count), and the
   whole track length has pressed on the ground (the ground's moment ``tau[1]`` within
-  ``KERN_SHARE_MAX`` of the tracks' kern, :func:`models.seat.coupled.kern_share`: beyond it an
-  edge lifts and the equation above no longer holds), so the filters no longer carry a held,
-  faded, frozen or lifted spell;
+  :data:`KERN_SHARE_MAX` of the tracks' kern, :func:`models.seat.coupled.kern_share`; beyond
+  the kern an edge lifts and the equation holds only through the inverse law, which needs the
+  ground's moment in absolute terms: the model's error in it, the payload's couple most of all,
+  then weighs on the estimate), so the filters no longer carry a held, faded, frozen or lifted
+  spell. While the estimate is still starting — its stiffness's variance above
+  :data:`START_VARIANCE` of the prior's, less information than the prior's own — the tracks'
+  moment may reach :data:`KERN_SHARE_START` of the kern (up to 9 % of the track length
+  lifted): a machine whose tracks' edge lifts in the seconds before its first hard contact
+  learns its ground from them rather than meeting the contact on the file's;
 - the base is excited: the filtered elastic and damping torques at the prior's values,
   ``k₀ θ_f`` and ``c₀ ω_f``, swing with a standard deviation over the last ``EXCITATION_TIME``
   (running first and second moments, ``σ² = E[z²] − E[z]²``, summed over the two) of at least
@@ -92,6 +102,11 @@ EXCITATION_TIME = 1.0
 #: Largest share of the tracks' kern at which the base's equation is the spring's (the whole
 #: track length on the ground, with a margin for the estimate of the ground's moment).
 KERN_SHARE_MAX = 0.9
+#: Largest share of the tracks' kern the estimate learns from while it is starting (the contact
+#: length then at least ``1/sqrt(1.2)``, 91 %, of the tracks'), through the inverse law.
+KERN_SHARE_START = 1.2
+#: The estimate is starting while its stiffness's variance exceeds this share of the prior's.
+START_VARIANCE = 0.5
 #: The band-passed tilt swing (rad) that ``identify_min_torque``'s default asks for, times the
 #: machine file's ``k_b`` (module docstring).
 MIN_TILT_SWING = 1.2e-4
@@ -187,8 +202,9 @@ class BaseMeasurement:
     theta: ca.SX
     omega: ca.SX
     alpha: ca.SX
-    drive: ca.SX
-    """The driving torque ``d`` (all sources)."""
+    moment: ca.SX
+    """The ground's moment on its linear law: the model's ``tau[1] = d + M_11 α`` inside the
+    tracks' kern, through the inverse of the one-sided law beyond (module docstring)."""
     M11: ca.SX
     raw_rate: ca.SX
     """The IMU's rate as it came in (after the input checks), for its noise."""
@@ -281,19 +297,21 @@ def constants(P: VectorView, latency, h: float, lowpass_order, lowpass_corner,
     })
 
 
-def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: VectorView,
-                    constant: ca.SX, h: float) -> GroundEstimate:
-    """One step of the ground's identification (module docstring); ``usable`` says the inputs
-    are good, the IMU's rate did not repeat and the tracks stand on their whole length;
-    ``constant`` holds what its parameters alone give (:func:`constants`)."""
+def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, started,
+                    P: VectorView, constant: ca.SX, h: float) -> GroundEstimate:
+    """One step of the ground's identification (module docstring); ``inputs_good`` says the
+    inputs are good and the IMU's rate did not repeat, ``kern`` is the ground's moment's share
+    of the tracks' kern; ``constant`` holds what its parameters alone give
+    (:func:`constants`)."""
     S = state_layout().view(state)
     K = constants_layout().view(constant)
     theta_est, cov = S["theta"], ca.reshape(S["cov"], 2, 2)
+    usable = ca.logic_and(inputs_good, on_the_spring(kern, S["cov"][0]))
     since_bad = ca.if_else(usable, S["since_bad"] + h, 0.0)
     k0, c0 = P["k_b"], prior_damping(P)
     forget = K["forget"]
 
-    y = -base.drive - base.M11 * base.alpha
+    y = -base.moment
     running = ca.logic_and(started, usable)
     (theta_f, omega_f, y_f), band_next = _band_passed([base.theta, base.omega, y], S["band"],
                                                       running, K["band"])
@@ -348,6 +366,16 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, usable, started, P: Vec
                                                ca.vertcat(base.raw_rate, S["rates"][0]),
                                                S["rates"]))),
     )
+
+
+def on_the_spring(kern, stiffness_variance):
+    """Whether the base's equation holds well enough to learn from: the ground's moment within
+    :data:`KERN_SHARE_MAX` of the tracks' kern, or within :data:`KERN_SHARE_START` while the
+    estimate is starting (its stiffness's variance above :data:`START_VARIANCE` of the
+    prior's)."""
+    starting = stiffness_variance > START_VARIANCE * PRIOR_COVARIANCE
+    return ca.logic_or(kern <= KERN_SHARE_MAX,
+                       ca.logic_and(starting, kern <= KERN_SHARE_START))
 
 
 def rate_glitch(rate, state: ca.SX, spacing):

@@ -27,7 +27,9 @@ What is claimed, with the measured figures (models/README.md §4.5):
   (sand_fast_cycle on the 20 t machine, where its scale was chosen), and on paper_cycle;
 - what fine grading asks of the force estimate, on every machine: with its noise at 8 % of the
   grading force (r.m.s. over the contact) the soft design keeps r >= 0.9 (measured 0.924–0.952
-  over three machines and three noise seeds), at 20 % it does not (0.74–0.81).
+  over three machines and three noise seeds), at 20 % it does not (0.74–0.81);
+- ``selective_coupled_ground`` finds each machine's ground when it stands on twice its file's,
+  also the 20 t machine in bucket_impact, whose tracks' edge lifts before the first impact.
 """
 
 from __future__ import annotations
@@ -195,3 +197,37 @@ def test_an_outside_machine_finds_its_ground_as_the_shipped_one_does(folder, mac
         return brute_feel(command, truth, t).correlation
 
     assert correlation(design) >= correlation(told) - 0.02
+
+
+def test_a_lifted_edge_before_the_first_impact_teaches_the_ground(folder):
+    """bucket_impact on the 20 t machine standing on twice its ground: in the half second
+    before the bucket meets the ground its tracks' front edge lifts (down to 87 % of their
+    length on the ground, the plant's own contact share), and on full contact the base never
+    swings enough to tell its ground. While the estimate is starting it learns from that spell
+    through the inverse of the tracks' one-sided law, so it meets the impact on the site's
+    ground, not the file's (measured: ``k_b`` starts moving at 2.42 s, contact 0.92, and is at
+    1.05 of the truth at the first contact, 2.91 s; learning on full contact alone, it was
+    still the file's, 0.5, and moved at 7.7 s), and the feel comes within the issue's 0.02 of
+    the design told the ground (measured 0.009; 0.062 on full contact alone)."""
+    scenario = load_scenario(write_site_scenario(folder, 2.0,
+                                                 _scenario(folder, "bucket_impact", "big20")))
+    signals = run_plant(scenario).signals
+    u = signals[seat_input_columns(scenario.machine.n)].to_numpy(dtype=float)
+    truth, t = signals["true_ddq1_soil"].to_numpy(), signals["t"].to_numpy()
+    unit = unit_model("SalientSeat", scenario.machine)
+    design = select_design(unit, "selective_coupled_ground").parameters | {
+        "cond_pass_hz": CONDITIONING[0], "cond_stop_hz": CONDITIONING[1]}
+    told = design | {"base_identify": 0, "k_b": scenario.ground.k_b,
+                     "c_b": scenario.ground.c_b}
+    seat = run_seat(scenario.machine, u, design)
+    k_est = seat["k_b_est"].to_numpy()
+    k_file, k_site = scenario.machine.base.k_b, scenario.ground.k_b
+    contact = signals["true_track_contact"].to_numpy()
+    impact = int(np.argmax(signals["ground_contact"].to_numpy() > 0))
+    moved = int(np.argmax(np.abs(k_est - k_file) > 0.01 * k_file))
+    assert moved < impact
+    assert contact[moved] < 1.0
+    assert k_est[impact] == pytest.approx(k_site, rel=0.1)
+    command = run_seat(scenario.machine, u, told)["seat_alpha"].to_numpy()
+    r_told = brute_feel(command, truth, t).correlation
+    assert brute_feel(seat["seat_alpha"].to_numpy(), truth, t).correlation >= r_told - 0.02
