@@ -631,7 +631,7 @@ def ground(checks: Safety, signals: Conditioned, model: Decomposed, u: ca.SX, S:
     parameters (:mod:`models.seat.identification`)."""
     fresh = ca.logic_not(checks.held)
     measured = identification.BaseMeasurement(
-        theta=signals.q[0], omega=signals.omega, alpha=signals.alpha_imu,
+        theta=signals.q[0], omega=signals.omega,
         moment=coupled_model.linear_ground_moment(model.tau[0], signals.F[1], P, n),
         M11=model.M[0, 0], raw_rate=checks.clean[n + 2],
         rate_second=checks.rate_second, rate_fresh=fresh, rate_spacing=checks.spacing,

@@ -201,10 +201,10 @@ class BaseMeasurement:
 
     theta: ca.SX
     omega: ca.SX
-    alpha: ca.SX
     moment: ca.SX
-    """The ground's moment on its linear law: the model's ``tau[1] = d + M_11 α`` inside the
-    tracks' kern, through the inverse of the one-sided law beyond (module docstring)."""
+    """The ground's moment on its linear law: the model's ``tau[1] = d + M_11 α`` (``α`` the
+    IMU's derivative) inside the tracks' kern, through the inverse of the one-sided law beyond
+    (module docstring)."""
     M11: ca.SX
     raw_rate: ca.SX
     """The IMU's rate as it came in (after the input checks), for its noise."""
