@@ -20,6 +20,7 @@ from models.fmu.registry import unit_model
 from models.machine import Machine, load_machine
 from models.plant.hydraulics import actuators
 from models.plant.tracks import track_moment, tracks
+from models.seat.identification import MIN_TILT_SWING
 from models.seat_filter import STATUS_BEYOND_RANGE
 from tests.helpers.conditioning_reference import causal_conditioned
 
@@ -268,6 +269,52 @@ def test_a_force_that_lifts_the_tracks_acts_through_the_one_sided_ground():
     assert beyond.size > 0.5 * lifted.sum()
     spell = np.nonzero(lifted)[0]
     assert beyond[0] >= spell[0] and beyond[-1] <= spell[-1] + latency
+
+
+def test_identification_learns_from_a_lifted_edge_only_while_it_starts():
+    """The machine with its attachment locked on a ground twice as stiff and as damped as its
+    file's, its bucket pulled up by 19 kN (in 0.1 s) and a 1.2 kN sway at 1.7 Hz: the base
+    rocks across the tracks' kern from the start, and from 2 s on the rear edge stays lifted
+    (the linear law's moment 1.01–1.21 of the kern) while the base rocks by more than the
+    excitation the unit asks for. Told the file's ground, the unit learns while it starts
+    (``k_b`` from 0.5 to 0.81 of the site's by 2 s; learning on full contact alone it learns
+    nothing here, the edge lifting in every cycle) and then holds the estimate bit for bit,
+    though the base keeps rocking on the lifted edge: after the start only full contact counts.
+    (Measured with the start held open for the whole run: the estimate keeps learning from the
+    lifted spell, through the inverse law, to ``k_b`` 0.19 % and ``c_b`` 4.6 % off at the
+    end.)"""
+    machine = load_machine()
+    site = dataclasses.replace(machine, base=dataclasses.replace(
+        machine.base, k_b=2.0 * machine.base.k_b, c_b=2.0 * machine.base.c_b))
+    hyd = actuators(machine)
+    stiff = {f"k_h[{j}]": 1e4 * k for j, k in enumerate(hyd.stiffness, start=2)}
+    stiff |= {f"c_h[{j}]": 1e2 * c for j, c in enumerate(hyd.damping, start=2)}
+    t = np.arange(0.0, 12.0, 1.0 / FS)
+    ramp = np.clip(t / 0.1, 0.0, 1.0)
+    F = np.column_stack([np.zeros_like(t),
+                         -ramp * (19e3 + 1.2e3 * np.sin(2.0 * np.pi * 1.7 * t))])
+    run = rigid_base_run(site, t, F)
+    contact = tracks(machine)
+    load = machine.gravity * machine.m.sum() - F[:, 1]
+    linear = -site.base.k_b * (run["q1"] - site.base.q1_rest) - site.base.c_b * run["dq1"]
+    share = np.abs(linear - load * contact.centre) / (load * contact.length / 6.0)
+    later = t >= 2.0
+    assert share[later].min() >= 1.0
+    # the sway's tilt alone (a sinusoid of standard deviation MIN_TILT_SWING spans 2√2 of it)
+    # is beyond the excitation the unit asks for (measured 4.3e-4 rad peak to peak)
+    assert np.ptp(run["q1"][later]) >= 2.0 * np.sqrt(2.0) * MIN_TILT_SWING
+    q = np.tile(machine.base.q_nominal, (t.size, 1))
+    q[:, 0] = run["q1"]
+    u = np.column_stack([q, F, run["dq1"]])
+    settings = {"coupled": 1, "cond_pass_hz": PASS_HZ, "cond_stop_hz": STOP_HZ,
+                "stale_time": 0.0, "inclinometer[1]": 0.0, "inclinometer[2]": 0.0,
+                "base_identify": 1} | NO_RELIEF | stiff
+    out = simulate(u, settings)
+    k_est, c_est = out["k_b_est"], out["c_b_est"]
+    assert k_est[0] == pytest.approx(0.5 * site.base.k_b)
+    assert k_est[later][0] >= 0.75 * site.base.k_b
+    assert np.all(k_est[later] == k_est[later][0])
+    assert np.all(c_est[later] == c_est[later][0])
 
 
 def test_shipped_coupled_designs_are_the_bucket_force_through_the_machine():
