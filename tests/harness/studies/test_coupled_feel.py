@@ -34,13 +34,15 @@ What is claimed, with the measured figures (models/README.md §4.5):
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from harness.designs import DEFAULT_DESIGNS, select_design
-from harness.scenario import load_scenario, scenario_path
+from harness.scenario import Scenario, load_scenario, scenario_path
 from harness.scores.iso2631 import rms, weighted
 from harness.signals import seat_input_columns
 from harness.simulation.direct import run_plant, run_seat
@@ -174,6 +176,38 @@ def test_fine_grading_keeps_the_feel_while_the_force_noise_is_small_against_the_
     assert correlation(0.2) <= 0.85
 
 
+@dataclass(frozen=True)
+class Site:
+    """A scenario's plant on a ground twice as stiff and as damped as its machine file's, and
+    ``selective_coupled_ground`` at 10:20 Hz: identifying (``design``) and told the site's
+    ground (``told``)."""
+
+    scenario: Scenario
+    signals: pd.DataFrame
+    design: dict
+    told: dict
+
+    def run(self, parameters: dict) -> pd.DataFrame:
+        """The seat unit's outputs on the plant's recorded inputs."""
+        u = self.signals[seat_input_columns(self.scenario.machine.n)].to_numpy(dtype=float)
+        return run_seat(self.scenario.machine, u, parameters)
+
+    def correlation(self, seat: pd.DataFrame) -> float:
+        """The command's soil correlation against the plant's truth (recomputed here)."""
+        return brute_feel(seat["seat_alpha"].to_numpy(),
+                          self.signals["true_ddq1_soil"].to_numpy(),
+                          self.signals["t"].to_numpy()).correlation
+
+
+def _on_twice_its_ground(folder: Path, scenario: str, machine: str) -> Site:
+    site = load_scenario(write_site_scenario(folder, 2.0, _scenario(folder, scenario, machine)))
+    unit = unit_model("SalientSeat", site.machine)
+    design = select_design(unit, "selective_coupled_ground").parameters | {
+        "cond_pass_hz": CONDITIONING[0], "cond_stop_hz": CONDITIONING[1]}
+    told = design | {"base_identify": 0, "k_b": site.ground.k_b, "c_b": site.ground.c_b}
+    return Site(site, run_plant(site).signals, design, told)
+
+
 @pytest.mark.parametrize("machine", sorted(MACHINES))
 def test_an_outside_machine_finds_its_ground_as_the_shipped_one_does(folder, machine):
     """``selective_coupled_ground`` on each outside machine standing on a ground twice as
@@ -181,22 +215,8 @@ def test_an_outside_machine_finds_its_ground_as_the_shipped_one_does(folder, mac
     same design told the ground (measured 0.011 on the 6 t machine, 0.017 on the 20 t one),
     because the identification's excitation threshold follows the machine's ground (a fixed
     3 kN·m left 0.030 and 0.033)."""
-    scenario = load_scenario(write_site_scenario(folder, 2.0,
-                                                 _scenario(folder, "paper_cycle", machine)))
-    signals = run_plant(scenario).signals
-    u = signals[seat_input_columns(scenario.machine.n)].to_numpy(dtype=float)
-    truth, t = signals["true_ddq1_soil"].to_numpy(), signals["t"].to_numpy()
-    unit = unit_model("SalientSeat", scenario.machine)
-    design = select_design(unit, "selective_coupled_ground").parameters | {
-        "cond_pass_hz": CONDITIONING[0], "cond_stop_hz": CONDITIONING[1]}
-    told = design | {"base_identify": 0, "k_b": scenario.ground.k_b,
-                     "c_b": scenario.ground.c_b}
-
-    def correlation(parameters: dict) -> float:
-        command = run_seat(scenario.machine, u, parameters)["seat_alpha"].to_numpy()
-        return brute_feel(command, truth, t).correlation
-
-    assert correlation(design) >= correlation(told) - 0.02
+    site = _on_twice_its_ground(folder, "paper_cycle", machine)
+    assert site.correlation(site.run(site.design)) >= site.correlation(site.run(site.told)) - 0.02
 
 
 def test_a_lifted_edge_before_the_first_impact_teaches_the_ground(folder):
@@ -209,25 +229,14 @@ def test_a_lifted_edge_before_the_first_impact_teaches_the_ground(folder):
     1.05 of the truth at the first contact, 2.91 s; learning on full contact alone, it was
     still the file's, 0.5, and moved at 7.7 s), and the feel comes within the issue's 0.02 of
     the design told the ground (measured 0.009; 0.062 on full contact alone)."""
-    scenario = load_scenario(write_site_scenario(folder, 2.0,
-                                                 _scenario(folder, "bucket_impact", "big20")))
-    signals = run_plant(scenario).signals
-    u = signals[seat_input_columns(scenario.machine.n)].to_numpy(dtype=float)
-    truth, t = signals["true_ddq1_soil"].to_numpy(), signals["t"].to_numpy()
-    unit = unit_model("SalientSeat", scenario.machine)
-    design = select_design(unit, "selective_coupled_ground").parameters | {
-        "cond_pass_hz": CONDITIONING[0], "cond_stop_hz": CONDITIONING[1]}
-    told = design | {"base_identify": 0, "k_b": scenario.ground.k_b,
-                     "c_b": scenario.ground.c_b}
-    seat = run_seat(scenario.machine, u, design)
+    site = _on_twice_its_ground(folder, "bucket_impact", "big20")
+    seat = site.run(site.design)
     k_est = seat["k_b_est"].to_numpy()
-    k_file, k_site = scenario.machine.base.k_b, scenario.ground.k_b
-    contact = signals["true_track_contact"].to_numpy()
-    impact = int(np.argmax(signals["ground_contact"].to_numpy() > 0))
+    k_file, k_site = site.scenario.machine.base.k_b, site.scenario.ground.k_b
+    contact = site.signals["true_track_contact"].to_numpy()
+    impact = int(np.argmax(site.signals["ground_contact"].to_numpy() > 0))
     moved = int(np.argmax(np.abs(k_est - k_file) > 0.01 * k_file))
     assert moved < impact
     assert contact[moved] < 1.0
     assert k_est[impact] == pytest.approx(k_site, rel=0.1)
-    command = run_seat(scenario.machine, u, told)["seat_alpha"].to_numpy()
-    r_told = brute_feel(command, truth, t).correlation
-    assert brute_feel(seat["seat_alpha"].to_numpy(), truth, t).correlation >= r_told - 0.02
+    assert site.correlation(seat) >= site.correlation(site.run(site.told)) - 0.02

@@ -33,6 +33,14 @@ NO_RELIEF = {f"tau_relief[{j}]": 1e12 for j in (2, 3, 4)}
 NO_LIFT = {"lift_share": 1e6}
 
 
+def locked_attachment(machine: Machine) -> dict[str, float]:
+    """Oil columns 10⁴ times as stiff and 10² times as damped as the machine's: the
+    attachment moves as one body with the base."""
+    hyd = actuators(machine)
+    stiff = {f"k_h[{j}]": 1e4 * k for j, k in enumerate(hyd.stiffness, start=2)}
+    return stiff | {f"c_h[{j}]": 1e2 * c for j, c in enumerate(hyd.damping, start=2)}
+
+
 def simulate(u: np.ndarray, overrides: dict) -> dict[str, np.ndarray]:
     """The unit's outputs over the rows of ``u`` (compiled), by signal column name."""
     seat = run_seat(load_machine(), u, overrides)
@@ -121,9 +129,7 @@ def test_rigid_attachment_limit_is_the_base_transfer():
     q0 = np.array(machine.base.q_nominal)
     t, F = force_record(8.0)
     u = np.column_stack([np.tile(q0, (t.size, 1)), F, np.zeros(t.size)])
-    hyd = actuators(machine)
-    stiff = {f"k_h[{j}]": 1e4 * k for j, k in enumerate(hyd.stiffness, start=2)}
-    stiff |= {f"c_h[{j}]": 1e2 * c for j, c in enumerate(hyd.damping, start=2)}
+    stiff = locked_attachment(machine)
     base = {"cond_pass_hz": PASS_HZ, "cond_stop_hz": STOP_HZ, "stale_time": 0.0} | NO_RELIEF
     coupled = simulate(u, base | stiff | {"coupled": 1})["alpha_sel"]
     rigid = simulate(u, base)["alpha_sel"]
@@ -229,6 +235,30 @@ def rigid_base_run(machine: Machine, t: np.ndarray, F: np.ndarray) -> dict[str, 
     return {"q1": solution.y[0], "dq1": solution.y[1], "ddq1": ddq1}
 
 
+#: The unit on :func:`rigid_base_run`: coupled, its inputs clean and never stale, the
+#: inclinometer reading the tilt alone (the reference's q1), relief out of reach.
+RIGID_BASE = {"coupled": 1, "cond_pass_hz": PASS_HZ, "cond_stop_hz": STOP_HZ, "stale_time": 0.0,
+              "inclinometer[1]": 0.0, "inclinometer[2]": 0.0} | NO_RELIEF
+
+
+def rigid_base_inputs(machine: Machine, run: dict[str, np.ndarray], F: np.ndarray) -> np.ndarray:
+    """The seat unit's inputs of a :func:`rigid_base_run`: the attachment at ``q_nominal``, the
+    base's pitch and rate, the bucket force."""
+    q = np.tile(machine.base.q_nominal, (F.shape[0], 1))
+    q[:, 0] = run["q1"]
+    return np.column_stack([q, F, run["dq1"]])
+
+
+def linear_kern_share(machine: Machine, run: dict[str, np.ndarray], F: np.ndarray) -> np.ndarray:
+    """The linear law's moment in a :func:`rigid_base_run` on ``machine``'s ground as a share
+    of the tracks' kern (above 1 an edge lifts)."""
+    contact = tracks(machine)
+    load = machine.gravity * machine.m.sum() - F[:, 1]
+    base = machine.base
+    linear = -base.k_b * (run["q1"] - base.q1_rest) - base.c_b * run["dq1"]
+    return np.abs(linear - load * contact.centre) / (load * contact.length / 6.0)
+
+
 def test_a_force_that_lifts_the_tracks_acts_through_the_one_sided_ground():
     """A bucket force that lifts the tracks' rear edge (the kern's share up to 2.0, the contact
     down to 70 % of the length) on the machine with its attachment locked: the coupled path is
@@ -237,18 +267,12 @@ def test_a_force_that_lifts_the_tracks_acts_through_the_one_sided_ground():
     alone is 41 % off. With the lift check on (the default), status reports the handover to
     the measured acceleration while, and only while, the force lifts the tracks."""
     machine = load_machine()
-    hyd = actuators(machine)
-    stiff = {f"k_h[{j}]": 1e4 * k for j, k in enumerate(hyd.stiffness, start=2)}
-    stiff |= {f"c_h[{j}]": 1e2 * c for j, c in enumerate(hyd.damping, start=2)}
+    stiff = locked_attachment(machine)
     t, F = force_record(8.0)
     F = np.column_stack([np.zeros_like(t), -1.6 * F[:, 1]])  # the bucket pulled up: 19 kN
     run = rigid_base_run(machine, t, F)
-    q = np.tile(machine.base.q_nominal, (t.size, 1))
-    q[:, 0] = run["q1"]
-    u = np.column_stack([q, F, run["dq1"]])
-    settings = {"coupled": 1, "cond_pass_hz": PASS_HZ, "cond_stop_hz": STOP_HZ,
-                "stale_time": 0.0, "inclinometer[1]": 0.0, "inclinometer[2]": 0.0
-                } | NO_RELIEF | stiff
+    u = rigid_base_inputs(machine, run, F)
+    settings = RIGID_BASE | stiff
     got = simulate(u, settings | NO_LIFT)["alpha_sel"]
     expected = conditioned(run["ddq1"][:, None])[:, 0]
     scale = np.max(np.abs(expected))
@@ -259,10 +283,7 @@ def test_a_force_that_lifts_the_tracks_acts_through_the_one_sided_ground():
     assert np.max(np.abs(conditioned(linear["ddq1"][:, None])[:, 0] - expected)) \
         >= 0.35 * scale
 
-    contact = tracks(machine)
-    load = machine.gravity * machine.m.sum() - F[:, 1]
-    moment = -machine.base.k_b * (run["q1"] - machine.base.q1_rest) - machine.base.c_b * run["dq1"]
-    lifted = np.abs(moment - load * contact.centre) > load * contact.length / 6.0
+    lifted = linear_kern_share(machine, run, F) > 1.0
     status = simulate(u, settings)["status"].astype(int)
     beyond = np.nonzero(status & STATUS_BEYOND_RANGE)[0]
     latency = round(0.1 * FS)  # the conditioning's (0.091 s at 10:20 Hz), on the sample grid
@@ -286,29 +307,20 @@ def test_identification_learns_from_a_lifted_edge_only_while_it_starts():
     machine = load_machine()
     site = dataclasses.replace(machine, base=dataclasses.replace(
         machine.base, k_b=2.0 * machine.base.k_b, c_b=2.0 * machine.base.c_b))
-    hyd = actuators(machine)
-    stiff = {f"k_h[{j}]": 1e4 * k for j, k in enumerate(hyd.stiffness, start=2)}
-    stiff |= {f"c_h[{j}]": 1e2 * c for j, c in enumerate(hyd.damping, start=2)}
+    stiff = locked_attachment(machine)
     t = np.arange(0.0, 12.0, 1.0 / FS)
     ramp = np.clip(t / 0.1, 0.0, 1.0)
     F = np.column_stack([np.zeros_like(t),
                          -ramp * (19e3 + 1.2e3 * np.sin(2.0 * np.pi * 1.7 * t))])
     run = rigid_base_run(site, t, F)
-    contact = tracks(machine)
-    load = machine.gravity * machine.m.sum() - F[:, 1]
-    linear = -site.base.k_b * (run["q1"] - site.base.q1_rest) - site.base.c_b * run["dq1"]
-    share = np.abs(linear - load * contact.centre) / (load * contact.length / 6.0)
+    share = linear_kern_share(site, run, F)
     later = t >= 2.0
     assert share[later].min() >= 1.0
     # the sway's tilt alone (a sinusoid of standard deviation MIN_TILT_SWING spans 2√2 of it)
     # is beyond the excitation the unit asks for (measured 4.3e-4 rad peak to peak)
     assert np.ptp(run["q1"][later]) >= 2.0 * np.sqrt(2.0) * MIN_TILT_SWING
-    q = np.tile(machine.base.q_nominal, (t.size, 1))
-    q[:, 0] = run["q1"]
-    u = np.column_stack([q, F, run["dq1"]])
-    settings = {"coupled": 1, "cond_pass_hz": PASS_HZ, "cond_stop_hz": STOP_HZ,
-                "stale_time": 0.0, "inclinometer[1]": 0.0, "inclinometer[2]": 0.0,
-                "base_identify": 1} | NO_RELIEF | stiff
+    u = rigid_base_inputs(machine, run, F)
+    settings = RIGID_BASE | stiff | {"base_identify": 1}
     out = simulate(u, settings)
     k_est, c_est = out["k_b_est"], out["c_b_est"]
     assert k_est[0] == pytest.approx(0.5 * site.base.k_b)
