@@ -30,3 +30,28 @@ def bucket_point_motion(machine: Machine, q: np.ndarray, dq: np.ndarray, ddq: np
         position += along
         acceleration += ddphi[:, i, None] * across - dphi[:, i, None] ** 2 * along
     return position, acceleration
+
+
+def geometric_model(machine: Machine, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(M, J_tip)`` from the geometric Jacobians: a joint k turns every point beyond it about
+    itself, ``∂p/∂q_k = ẑ × (p − p_k)``; ``M = Σ_i m_i J_ciᵀ J_ci + I_i j_iᵀ j_i``."""
+    n = machine.n
+    phi = np.cumsum(q)
+    rot = [np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]) for a in phi]
+    joints = [np.zeros(2)]
+    for i in range(n):
+        joints.append(joints[-1] + rot[i] @ machine.a[i])
+
+    def jacobian(point: np.ndarray, link: int) -> np.ndarray:
+        J = np.zeros((2, n))
+        for k in range(link + 1):
+            r = point - joints[k]
+            J[:, k] = (-r[1], r[0])
+        return J
+
+    M = np.zeros((n, n))
+    for i in range(n):
+        Jc = jacobian(joints[i] + rot[i] @ machine.c[i], i)
+        spin = np.r_[np.ones(i + 1), np.zeros(n - i - 1)]
+        M += machine.m[i] * Jc.T @ Jc + machine.I[i] * np.outer(spin, spin)
+    return M, jacobian(joints[n], n - 1)
