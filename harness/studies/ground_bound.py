@@ -1,0 +1,126 @@
+"""The best any estimator of the ground can do from the seat's gyro: the Cramér–Rao bound.
+
+The unit identifies ``k_b`` and ``c_b`` from the base's rocking (models/README.md §4.3). How
+well the rocking of a run can tell them at all is a property of the run and the sensor, not of
+the estimator: on full contact the base obeys
+
+    M₁₁ θ̈ + c_b θ̇ + k_b (θ − θ_rest) = −d
+
+(``d`` the driving torque of all sources, ``M₁₁`` the pose's inertia about the pivot), and the
+gyro reads ``ω = θ̇`` plus white noise of standard deviation ``σ`` per sample. With ``d`` known
+exactly (an optimistic premise: the unit's own ``d`` carries the force estimate's noise and lag),
+the Fisher information of ``ϑ = (ln k_b, ln c_b)`` over a spell is ``Jᵀ J / σ²``, ``J`` the
+sensitivities of the gyro's reading to the parameters:
+
+    M₁₁ ẍ_k + c_b ẋ_k + k_b x_k = −k_b (θ − θ₀),   M₁₁ ẍ_c + c_b ẋ_c + k_b x_c = −c_b θ̇
+
+from rest at the spell's start (``ẋ`` is what the gyro sees). Each spell of full contact is a
+record of its own: its initial tilt and rate and the spring's rest moment are unknown (the
+nuisance columns of ``J``: the free responses and the response to a constant torque), and their
+share of the information is taken out (the Schur complement). The spells' informations add;
+the inverse of the sum bounds the covariance of any unbiased estimate of ``ϑ``, so its diagonal's
+square roots are the least relative standard deviations of ``k_b`` and ``c_b`` (returned by
+:func:`ground_bound`). The responses run on the record's own samples by the semi-implicit Euler
+rule (within 0.5 % of the exact response below 3 Hz at 200 Hz).
+
+An estimator that also reads the inclinometer can in principle do better (the pendulum reads
+``θ − (r_y/g) θ̈``, models/README.md §4.3); the bound here is for one that takes the base's
+motion from the gyro, as the unit does.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from harness.runs import Run
+from models.mechanics.decomposition import decompose
+
+#: The least share of the whole track length on the ground that counts as full contact.
+FULL_CONTACT = 0.999
+#: The shortest spell of full contact that counts (s).
+SHORTEST_SPELL = 0.5
+
+
+@dataclass(frozen=True)
+class GroundBound:
+    """The least relative standard deviations of ``k_b`` and ``c_b`` over a record."""
+
+    k_b: float
+    c_b: float
+    spells: int
+    seconds: float
+    """The length of the spells of full contact the bound counts."""
+
+
+def _responses(inertia: np.ndarray, c_b: float, k_b: float, drive: np.ndarray, h: float,
+               x0: float = 0.0, v0: float = 0.0) -> np.ndarray:
+    """The rate ``ẋ`` of ``M₁₁ ẍ + c_b ẋ + k_b x = drive`` from ``(x0, v0)``, semi-implicit
+    Euler on the samples."""
+    x, v = x0, v0
+    rate = np.empty(drive.size)
+    for i, (m, u) in enumerate(zip(inertia, drive, strict=True)):
+        v += h * (u - c_b * v - k_b * x) / m
+        x += h * v
+        rate[i] = v
+    return rate
+
+
+def spell_information(inertia: np.ndarray, theta: np.ndarray, omega: np.ndarray, k_b: float,
+                      c_b: float, sigma: float, h: float) -> np.ndarray:
+    """The Fisher information of ``(ln k_b, ln c_b)`` from one spell of full contact (module
+    docstring), its initial state and the rest moment left free."""
+    n = theta.size
+    columns = np.column_stack([
+        _responses(inertia, c_b, k_b, -k_b * (theta - theta[0]), h),
+        _responses(inertia, c_b, k_b, -c_b * omega, h),
+        _responses(inertia, c_b, k_b, np.zeros(n), h, x0=1.0),
+        _responses(inertia, c_b, k_b, np.zeros(n), h, v0=1.0),
+        _responses(inertia, c_b, k_b, np.ones(n), h),
+    ])
+    scale = np.linalg.norm(columns, axis=0)
+    scale[scale == 0.0] = 1.0
+    unit = columns / scale
+    information = unit.T @ unit
+    own, cross, nuisance = information[:2, :2], information[:2, 2:], information[2:, 2:]
+    reduced = own - cross @ np.linalg.pinv(nuisance) @ cross.T
+    return reduced * np.outer(scale[:2], scale[:2]) / sigma**2
+
+
+def full_contact_spells(contact: np.ndarray, h: float) -> list[tuple[int, int]]:
+    """``(start, stop)`` sample ranges where the whole track length is on the ground, at least
+    :data:`SHORTEST_SPELL` long."""
+    full = np.r_[False, contact >= FULL_CONTACT, False]
+    edges = np.flatnonzero(np.diff(full.astype(int)))
+    return [(a, b) for a, b in zip(edges[::2], edges[1::2], strict=True)
+            if (b - a) * h >= SHORTEST_SPELL]
+
+
+def bound_from_spells(spells: list[tuple[int, int]], inertia: np.ndarray, theta: np.ndarray,
+                      omega: np.ndarray, k_b: float, c_b: float, sigma: float,
+                      h: float) -> GroundBound:
+    """The bound (module docstring) over the given spells of a record sampled every ``h``."""
+    information = np.zeros((2, 2))
+    for a, b in spells:
+        information += spell_information(inertia[a:b], theta[a:b], omega[a:b], k_b, c_b,
+                                         sigma, h)
+    covariance = np.linalg.inv(information)
+    return GroundBound(k_b=float(np.sqrt(covariance[0, 0])),
+                       c_b=float(np.sqrt(covariance[1, 1])), spells=len(spells),
+                       seconds=sum(b - a for a, b in spells) * h)
+
+
+def ground_bound(run: Run, k_b: float, c_b: float, sigma: float) -> GroundBound:
+    """The bound over a plant run's spells of full contact, on the site's ground ``k_b``,
+    ``c_b`` (the plant's), for a gyro of noise ``sigma`` (rad/s per sample); the base's motion,
+    the tracks' contact and the pose's inertia from the run's truth."""
+    signals = run.signals
+    n = run.machine.n
+    q, dq, ddq = (signals[[f"true_{name}{i}" for i in range(1, n + 1)]].to_numpy(dtype=float)
+                  for name in ("q", "dq", "ddq"))
+    inertia = decompose(run.machine, q, dq, ddq).M[:, 0, 0]
+    t = signals["t"].to_numpy(dtype=float)
+    h = float(np.median(np.diff(t)))
+    spells = full_contact_spells(signals["true_track_contact"].to_numpy(dtype=float), h)
+    return bound_from_spells(spells, inertia, q[:, 0], dq[:, 0], k_b, c_b, sigma, h)

@@ -1,0 +1,134 @@
+"""The Cramér–Rao bound of the ground from the gyro, against a second algorithm: the spread of
+an efficient estimator over many noise draws.
+
+The record: a base of constant inertia rocking on its ground under a known, swaying and pulsed
+torque, integrated by scipy's ``solve_ivp``; the gyro reads its rate with white noise. The
+estimator: output-error least squares on the gyro's reading (the model's rate by the exact
+discretisation of the same equation for an input linear between samples, its initial state
+and rest moment solved for at each trial of ``(k_b, c_b)``), which reaches the bound on a
+record this long.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import integrate, linalg, optimize
+
+from harness.scenario import load_scenario
+from harness.simulation.direct import run_plant
+from harness.studies.ground_bound import bound_from_spells, full_contact_spells, ground_bound
+from tests.helpers.kinematics import geometric_model
+
+H = 0.005
+INERTIA = 2.0e5
+K_B = 2.6e7  # rocking at 1.8 Hz
+C_B = 2.0 * 0.12 * np.sqrt(K_B * INERTIA)  # 12 % of critical damping
+SIGMA = 2e-3
+TRIALS = 60
+
+
+def drive(t: np.ndarray) -> np.ndarray:
+    """A sway at 0.7 and 2.3 Hz and two pulses (N·m)."""
+    pulses = sum(np.exp(-0.5 * ((t - t0) / 0.05) ** 2) for t0 in (2.0, 6.5))
+    return 2e4 * np.sin(2 * np.pi * 0.7 * t) + 8e3 * np.sin(2 * np.pi * 2.3 * t + 1.0) \
+        + 3e4 * pulses
+
+
+def true_record(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The base's tilt and rate from rest, ``M θ̈ + c θ̇ + k θ = −d``."""
+    def rates(tt: float, x: np.ndarray) -> list[float]:
+        d = float(np.interp(tt, t, drive(t)))
+        return [x[1], (-d - C_B * x[1] - K_B * x[0]) / INERTIA]
+
+    solution = integrate.solve_ivp(rates, (t[0], t[-1]), [0.0, 0.0], t_eval=t, rtol=1e-10,
+                                   atol=1e-13, max_step=0.002)
+    return solution.y[0], solution.y[1]
+
+
+def model_rates(k_b: float, c_b: float, d: np.ndarray) -> np.ndarray:
+    """Columns, at the record's samples: the rate under ``d`` from rest, the free responses to a
+    unit tilt and a unit rate, the response to a unit constant torque; exact for an input
+    linear between samples (first-order hold, as the reference integrates it)."""
+    A = np.array([[0.0, 1.0], [-k_b / INERTIA, -c_b / INERTIA]])
+    B = np.array([[0.0], [1.0 / INERTIA]])
+    augmented = np.zeros((4, 4))
+    augmented[:2, :2], augmented[:2, 2:3], augmented[2, 3] = A * H, B * H, 1.0
+    block = linalg.expm(augmented)
+    Ad, hold, ramp = block[:2, :2], block[:2, 2], block[:2, 3]
+    n = d.size
+    inputs = np.vstack([-d, np.zeros(n), np.zeros(n), np.ones(n)])
+    steps = np.diff(inputs, axis=1, append=inputs[:, -1:])
+    states = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+    out = np.empty((n, 4))
+    for i in range(n):
+        out[i] = states[1]
+        states = Ad @ states + np.outer(hold, inputs[:, i]) + np.outer(ramp, steps[:, i])
+    return out
+
+
+def estimate(reading: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """``(ln k_b, ln c_b)`` minimising the gyro's output error (module docstring)."""
+    def residual(p: np.ndarray) -> np.ndarray:
+        columns = model_rates(np.exp(p[0]), np.exp(p[1]), d)
+        forced, rest = columns[:, 0], columns[:, 1:]
+        nuisance, *_ = np.linalg.lstsq(rest, reading - forced, rcond=None)
+        return reading - forced - rest @ nuisance
+
+    start = np.log([K_B, C_B])
+    return optimize.least_squares(residual, start, x_scale=0.01, diff_step=1e-4).x
+
+
+def test_the_bound_is_the_spread_of_an_efficient_estimate():
+    """Over 60 noise draws on an 8 s record the output-error estimate of ``ln k_b`` and
+    ``ln c_b`` spreads as the bound says, to within 25 % (the sample's own standard deviation
+    is uncertain by about 9 %), and is unbiased to within three of its standard errors."""
+    t = np.arange(0.0, 8.0, H)
+    theta, omega = true_record(t)
+    bound = bound_from_spells([(0, t.size)], np.full(t.size, INERTIA), theta, omega, K_B, C_B,
+                              SIGMA, H)
+    rng = np.random.default_rng(7)
+    d = drive(t)
+    estimates = np.array([estimate(omega + SIGMA * rng.standard_normal(t.size), d)
+                          for _ in range(TRIALS)])
+    errors = estimates - np.log([K_B, C_B])
+    spread = errors.std(axis=0, ddof=1)
+    assert spread[0] == pytest.approx(bound.k_b, rel=0.25)
+    assert spread[1] == pytest.approx(bound.c_b, rel=0.25)
+    assert np.all(np.abs(errors.mean(axis=0)) <= 3.0 * spread / np.sqrt(TRIALS))
+    assert bound.c_b > 2.0 * bound.k_b  # the damping is the harder of the two to tell
+
+
+def test_spells_of_full_contact_are_the_long_enough_runs_of_it():
+    """A contact record with a 0.4 s spell (too short), a lifted gap and a 1 s spell: only the
+    last counts, as the samples it spans."""
+    contact = np.r_[np.ones(80), np.full(50, 0.7), np.ones(200), np.full(10, 0.99)]
+    assert full_contact_spells(contact, H) == [(130, 330)]
+
+
+def test_a_plant_run_s_bound_is_that_of_its_truth_on_full_contact():
+    """bucket_impact on a ground twice as stiff as its file's: the run's bound is the bound of
+    the plant's own pitch and rate over the spells where its tracks press on the ground along
+    their whole length, with the pose's inertia about the pivot from the textbook geometric
+    Jacobians (not the decomposition's automatic differentiation), to 1e-6; twice the gyro's
+    noise doubles it."""
+    scenario = load_scenario("bucket_impact")
+    machine = scenario.machine
+    k_b, c_b = 2.0 * machine.base.k_b, 2.0 * machine.base.c_b
+    run = run_plant(scenario, overrides={"k_b": k_b, "c_b": c_b})
+    signals = run.signals
+    contact = signals["true_track_contact"].to_numpy()
+    spells = full_contact_spells(contact, H)
+    lifted = contact < 0.999
+    assert lifted.any() and not any(lifted[a:b].any() for a, b in spells)
+    q = signals[[f"true_q{i}" for i in range(1, machine.n + 1)]].to_numpy()
+    inertia = np.array([geometric_model(machine, pose)[0][0, 0] for pose in q])
+    expected = bound_from_spells(spells, inertia, q[:, 0], signals["true_dq1"].to_numpy(),
+                                 k_b, c_b, SIGMA, H)
+    got = ground_bound(run, k_b, c_b, SIGMA)
+    assert (got.k_b, got.c_b) == pytest.approx((expected.k_b, expected.c_b), rel=1e-6)
+    assert got.spells == len(spells) and got.seconds == pytest.approx(sum(
+        b - a for a, b in spells) * H)
+    noisier = ground_bound(run, k_b, c_b, 2.0 * SIGMA)
+    assert (noisier.k_b, noisier.c_b) == pytest.approx((2.0 * got.k_b, 2.0 * got.c_b),
+                                                       rel=1e-12)
