@@ -20,8 +20,8 @@ nuisance columns of ``J``: the free responses and the response to a constant tor
 share of the information is taken out (the Schur complement). The spells' informations add;
 the inverse of the sum bounds the covariance of any unbiased estimate of ``ϑ``, so its diagonal's
 square roots are the least relative standard deviations of ``k_b`` and ``c_b`` (returned by
-:func:`ground_bound`). The responses run on the record's own samples by the semi-implicit Euler
-rule (within 0.5 % of the exact response below 3 Hz at 200 Hz).
+:func:`ground_bound`). The responses run on the record's own samples, each step exact for an
+input linear between samples with ``M₁₁`` held over it.
 
 An estimator that also reads the inclinometer can in principle do better (the pendulum reads
 ``θ − (r_y/g) θ̈``, models/README.md §4.3); the bound here is for one that takes the base's
@@ -33,6 +33,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import linalg
 
 from harness.runs import Run
 from models.mechanics.decomposition import decompose
@@ -54,17 +55,23 @@ class GroundBound:
     """The length of the spells of full contact the bound counts."""
 
 
-def _responses(inertia: np.ndarray, c_b: float, k_b: float, drive: np.ndarray, h: float,
-               x0: float = 0.0, v0: float = 0.0) -> np.ndarray:
-    """The rate ``ẋ`` of ``M₁₁ ẍ + c_b ẋ + k_b x = drive`` from ``(x0, v0)``, semi-implicit
-    Euler on the samples."""
-    x, v = x0, v0
-    rate = np.empty(drive.size)
-    for i, (m, u) in enumerate(zip(inertia, drive, strict=True)):
-        v += h * (u - c_b * v - k_b * x) / m
-        x += h * v
-        rate[i] = v
-    return rate
+def _response_rates(inertia: np.ndarray, c_b: float, k_b: float, drives: np.ndarray,
+                    starts: np.ndarray, h: float) -> np.ndarray:
+    """The rates ``ẋ`` of ``M₁₁ ẍ + c_b ẋ + k_b x = drive`` at the samples, one column per
+    drive (``drives``: samples × columns) and initial state (``starts``: 2 × columns), each
+    step exact for an input linear between samples and ``M₁₁`` held over the step."""
+    states = np.array(starts, dtype=float)
+    ramps = np.diff(drives, axis=0, append=drives[-1:])
+    rates = np.empty(drives.shape)
+    augmented = np.zeros((4, 4))
+    augmented[2, 3] = 1.0
+    for i, m in enumerate(inertia):
+        rates[i] = states[1]
+        augmented[:2, :3] = h * np.array([[0.0, 1.0, 0.0], [-k_b / m, -c_b / m, 1.0 / m]])
+        step = linalg.expm(augmented)
+        states = step[:2, :2] @ states + np.outer(step[:2, 2], drives[i]) \
+            + np.outer(step[:2, 3], ramps[i])
+    return rates
 
 
 def spell_information(inertia: np.ndarray, theta: np.ndarray, omega: np.ndarray, k_b: float,
@@ -72,13 +79,10 @@ def spell_information(inertia: np.ndarray, theta: np.ndarray, omega: np.ndarray,
     """The Fisher information of ``(ln k_b, ln c_b)`` from one spell of full contact (module
     docstring), its initial state and the rest moment left free."""
     n = theta.size
-    columns = np.column_stack([
-        _responses(inertia, c_b, k_b, -k_b * (theta - theta[0]), h),
-        _responses(inertia, c_b, k_b, -c_b * omega, h),
-        _responses(inertia, c_b, k_b, np.zeros(n), h, x0=1.0),
-        _responses(inertia, c_b, k_b, np.zeros(n), h, v0=1.0),
-        _responses(inertia, c_b, k_b, np.ones(n), h),
-    ])
+    drives = np.column_stack([-k_b * (theta - theta[0]), -c_b * omega, np.zeros(n),
+                              np.zeros(n), np.ones(n)])
+    starts = np.array([[0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0, 0.0]])
+    columns = _response_rates(inertia, c_b, k_b, drives, starts, h)
     scale = np.linalg.norm(columns, axis=0)
     scale[scale == 0.0] = 1.0
     unit = columns / scale
