@@ -55,20 +55,24 @@ class GroundBound:
     """The length of the spells of full contact the bound counts."""
 
 
-def _response_rates(inertia: np.ndarray, c_b: float, k_b: float, drives: np.ndarray,
-                    starts: np.ndarray, h: float) -> np.ndarray:
+def response_rates(inertia: np.ndarray, c_b: float, k_b: float, drives: np.ndarray,
+                   starts: np.ndarray, h: float) -> np.ndarray:
     """The rates ``ẋ`` of ``M₁₁ ẍ + c_b ẋ + k_b x = drive`` at the samples, one column per
     drive (``drives``: samples × columns) and initial state (``starts``: 2 × columns), each
-    step exact for an input linear between samples and ``M₁₁`` held over the step."""
+    step exact for an input linear between samples and ``M₁₁`` held over the step (the step's
+    matrix exponential is taken again only where ``M₁₁`` changes)."""
     states = np.array(starts, dtype=float)
     ramps = np.diff(drives, axis=0, append=drives[-1:])
     rates = np.empty(drives.shape)
     augmented = np.zeros((4, 4))
     augmented[2, 3] = 1.0
+    held = None
     for i, m in enumerate(inertia):
         rates[i] = states[1]
-        augmented[:2, :3] = h * np.array([[0.0, 1.0, 0.0], [-k_b / m, -c_b / m, 1.0 / m]])
-        step = linalg.expm(augmented)
+        if m != held:
+            augmented[:2, :3] = h * np.array([[0.0, 1.0, 0.0], [-k_b / m, -c_b / m, 1.0 / m]])
+            step = linalg.expm(augmented)
+            held = m
         states = step[:2, :2] @ states + np.outer(step[:2, 2], drives[i]) \
             + np.outer(step[:2, 3], ramps[i])
     return rates
@@ -82,7 +86,7 @@ def spell_information(inertia: np.ndarray, theta: np.ndarray, omega: np.ndarray,
     drives = np.column_stack([-k_b * (theta - theta[0]), -c_b * omega, np.zeros(n),
                               np.zeros(n), np.ones(n)])
     starts = np.array([[0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0, 0.0]])
-    columns = _response_rates(inertia, c_b, k_b, drives, starts, h)
+    columns = response_rates(inertia, c_b, k_b, drives, starts, h)
     scale = np.linalg.norm(columns, axis=0)
     scale[scale == 0.0] = 1.0
     unit = columns / scale

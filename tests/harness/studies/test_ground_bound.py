@@ -3,21 +3,28 @@ an efficient estimator over many noise draws.
 
 The record: a base of constant inertia rocking on its ground under a known, swaying and pulsed
 torque, integrated by scipy's ``solve_ivp``; the gyro reads its rate with white noise. The
-estimator: output-error least squares on the gyro's reading (the model's rate by the exact
-discretisation of the same equation for an input linear between samples, its initial state
-and rest moment solved for at each trial of ``(k_b, c_b)``), which reaches the bound on a
-record this long.
+estimator: output-error least squares on the gyro's reading (the model's rate by the bound's
+own exact discretisation, :func:`~harness.studies.ground_bound.response_rates`, its initial
+state and rest moment solved for at each trial of ``(k_b, c_b)``), which reaches the bound on
+a record this long; an error in that discretisation would show as the estimate's bias against
+the ``solve_ivp`` record.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import integrate, linalg, optimize
+from scipy import integrate, optimize
 
 from harness.scenario import load_scenario
 from harness.simulation.direct import run_plant
-from harness.studies.ground_bound import bound_from_spells, full_contact_spells, ground_bound
+from harness.studies.ground_bound import (
+    FULL_CONTACT,
+    bound_from_spells,
+    full_contact_spells,
+    ground_bound,
+    response_rates,
+)
 from tests.helpers.kinematics import geometric_model
 
 H = 0.005
@@ -50,21 +57,10 @@ def model_rates(k_b: float, c_b: float, d: np.ndarray) -> np.ndarray:
     """Columns, at the record's samples: the rate under ``d`` from rest, the free responses to a
     unit tilt and a unit rate, the response to a unit constant torque; exact for an input
     linear between samples (first-order hold, as the reference integrates it)."""
-    A = np.array([[0.0, 1.0], [-k_b / INERTIA, -c_b / INERTIA]])
-    B = np.array([[0.0], [1.0 / INERTIA]])
-    augmented = np.zeros((4, 4))
-    augmented[:2, :2], augmented[:2, 2:3], augmented[2, 3] = A * H, B * H, 1.0
-    block = linalg.expm(augmented)
-    Ad, hold, ramp = block[:2, :2], block[:2, 2], block[:2, 3]
     n = d.size
-    inputs = np.vstack([-d, np.zeros(n), np.zeros(n), np.ones(n)])
-    steps = np.diff(inputs, axis=1, append=inputs[:, -1:])
-    states = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
-    out = np.empty((n, 4))
-    for i in range(n):
-        out[i] = states[1]
-        states = Ad @ states + np.outer(hold, inputs[:, i]) + np.outer(ramp, steps[:, i])
-    return out
+    drives = np.column_stack([-d, np.zeros(n), np.zeros(n), np.ones(n)])
+    starts = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+    return response_rates(np.full(n, INERTIA), c_b, k_b, drives, starts, H)
 
 
 def estimate(reading: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -119,7 +115,7 @@ def test_a_plant_run_s_bound_is_that_of_its_truth_on_full_contact():
     signals = run.signals
     contact = signals["true_track_contact"].to_numpy()
     spells = full_contact_spells(contact, H)
-    lifted = contact < 0.999
+    lifted = contact < FULL_CONTACT
     assert lifted.any() and not any(lifted[a:b].any() for a, b in spells)
     q = signals[[f"true_q{i}" for i in range(1, machine.n + 1)]].to_numpy()
     inertia = np.array([geometric_model(machine, pose)[0][0, 0] for pose in q])
