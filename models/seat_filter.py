@@ -13,7 +13,7 @@ step runs, in order, one function per stage:
    :func:`models.seat.imu_noise.is_glitch`). A bad channel is replaced by its last good value;
    when the bad spell lasts beyond ``hold_time`` the command fades to zero over ``fade_time``,
    and ramps back at the same rate when good input returns.
-2. :func:`conditioning`: the joint angles and the IMU rate pass the bucket-force estimate's
+2. :func:`signal_path`: the joint angles and the IMU rate pass the bucket-force estimate's
    first-order lag ``F_lag`` (so that every signal is equally late); the study's Butterworth
    low-pass (``buttord`` from ``cond_pass_hz``/``cond_stop_hz``, 3 dB / 25 dB) runs forward only
    on q, F and omega_seat; the nine-point stencil runs with a 4-sample delay per
@@ -25,7 +25,10 @@ step runs, in order, one function per stage:
 3. :func:`decomposition`: ``tau``, ``tau_ex``, joint 1's 3n + 1 driving sources ``d_c`` and
    the mass matrix of the conditioned state (models/README.md §3); then :func:`ground`: the
    ground's ``k_b``, ``c_b`` in use, identified while running with ``base_identify``
-   (:mod:`models.seat.identification`).
+   (:mod:`models.seat.identification`) from a second signal path (stage 2 behind the low-pass
+   ``identify_cond_pass_hz``/``identify_cond_stop_hz``, and its own decomposition); the
+   hand-over while the estimate moves reaches the seat command as late as the seat path's
+   latency exceeds that path's.
 4. :func:`seat_transfer`: ``H(s) = s² / (I_b s² + c_b s + k_b)`` as the base's own equation
    integrated by the trapezoidal rule, with ``I_b = M_11`` at the current pose (or the
    parameter ``I_b`` when it is positive): ``alpha_sel = H[−Σ w_c d_c]`` and
@@ -91,6 +94,12 @@ STOP_PER_PASS = 3.0
 ALIGN_DELAY = 2 * STENCIL_DELAY
 #: Longest bucket-force lag the joint path can be matched to (s).
 MAX_F_LAG = 0.5
+#: The hand-over's share while the identified ground moves reaches the seat command's signal
+#: path as late as that path's latency exceeds the identification's (:func:`ground`), through a
+#: delay line sampled every ``HANDOVER_TICK`` steps (20 ms: the share is smoothed over
+#: 0.1 s), ``HANDOVER_TICKS`` long (1 s).
+HANDOVER_TICK = 4
+HANDOVER_TICKS = 50
 
 STATUS_NONFINITE = 1
 STATUS_OUT_OF_RANGE = 2
@@ -115,7 +124,8 @@ STATUS_BITS: tuple[tuple[int, str], ...] = (
     (STATUS_LIMITED, "seat limit active"),
     (STATUS_CONDITIONING_ADJUSTED, "conditioning adjusted (low-pass order capped at 8, or"
                                    " cond_stop_hz not above cond_pass_hz and 3 x cond_pass_hz"
-                                   " used as the stop edge)"),
+                                   " used as the stop edge; likewise identify_cond_pass_hz and"
+                                   " identify_cond_stop_hz with base_identify)"),
     (STATUS_INTERNAL, "internal"),
     (STATUS_BEYOND_RANGE, "coupled model beyond its small-motion range"),
     (STATUS_GROUND_SETTLING, "identified ground still moving: at least 1 % of the soil's part"
@@ -215,6 +225,7 @@ def design_parameters(machine: Machine) -> tuple[Variable, ...]:
 def seat_ordered_pairs(n: int) -> tuple[tuple[str, str], ...]:
     """The parameter pairs ``(lower, upper)`` that must satisfy ``lower < upper``."""
     return (("cond_pass_hz", "cond_stop_hz"), ("bandstop_low_hz", "bandstop_high_hz"),
+            ("identify_cond_pass_hz", "identify_cond_stop_hz"),
             *((f"q_min[{k}]", f"q_max[{k}]") for k in range(1, n + 1)))
 
 
@@ -278,28 +289,40 @@ def seat_outputs(n: int) -> tuple[Variable, ...]:
 # ---------------------------------------------------------------- state and constants
 
 
-def state_layout(n: int) -> VectorLayout:
-    """The parts of the state ``x``."""
-    channels = n + 3
+def signal_path_layout(n: int) -> VectorLayout:
+    """The state of one conditioned signal path (:func:`conditioning`, :func:`base_motion`):
+    the low-pass of every channel, the stencils' and the alignment's delay lines, the base
+    pitch's blend. The unit runs two: the seat command's and the ground identification's."""
     layout = VectorLayout()
-    layout.add("started", 1)
-    layout.add("lag", (n + 1) * 2)
-    layout.add("lowpass", channels * 2 * LOWPASS_SECTIONS)
+    layout.add("lowpass", (n + 3) * 2 * LOWPASS_SECTIONS)
     layout.add("q_hist", n * (STENCIL - 1))
     layout.add("dq_hist", (n - 1) * (STENCIL - 1))  # joints 2..n: joint 1's from the IMU
     layout.add("F_hist", 2 * ALIGN_DELAY)
     layout.add("w_hist", STENCIL - 1)
     layout.add("a_imu_hist", STENCIL_DELAY)
     layout.add("pitch", base_pitch.STATE_SIZE)
+    return layout
+
+
+def state_layout(n: int) -> VectorLayout:
+    """The parts of the state ``x``: ``signals`` and ``ground_signals`` each hold one signal
+    path (:func:`signal_path_layout`)."""
+    layout = VectorLayout()
+    layout.add("started", 1)
+    layout.add("lag", (n + 1) * 2)
+    layout.add("signals", signal_path_layout(n).size)
+    layout.add("ground_signals", signal_path_layout(n).size)
     layout.add("seat_sel", 3)
     layout.add("seat_total", 3)
     layout.add("coupled", coupled_model.state_size(n))
     layout.add("beyond", 1)
     layout.add("ground", identification.STATE_SIZE)
+    layout.add("handover_line", HANDOVER_TICKS)
+    layout.add("handover_tick", 1)
     layout.add("post", 4)
     layout.add("command", 2)
-    layout.add("good", channels)
-    layout.add("previous", channels)
+    layout.add("good", n + 3)
+    layout.add("previous", n + 3)
     layout.add("bad_time", 1)
     layout.add("stale_time", 1)
     layout.add("gain", 1)
@@ -318,21 +341,25 @@ def constants_layout() -> VectorLayout:
     """The parts of the derived constants ``c`` that ``init`` computes."""
     layout = VectorLayout()
     layout.add("lowpass", LOWPASS_SECTIONS * BIQUAD)
+    layout.add("ground_lowpass", LOWPASS_SECTIONS * BIQUAD)
     layout.add("bandstop", BIQUAD)
     layout.add("post", BIQUAD)
     layout.add("lag", BIQUAD)
     layout.add("identify", identification.CONSTANTS_SIZE)
     layout.add("order")
     layout.add("latency")
+    layout.add("handover_delay")
     layout.add("adjusted")
     layout.add("stable")
     return layout
 
 
-def _sections_stable(lowpass: ca.SX, bandstop: ca.SX, post: ca.SX) -> ca.SX:
+def _sections_stable(lowpass: ca.SX, ground_lowpass: ca.SX, bandstop: ca.SX,
+                     post: ca.SX) -> ca.SX:
     """1 when every biquad of the chains has its poles inside the unit circle (the stability
     triangle of its denominator ``1 + a1 z⁻¹ + a2 z⁻²``)."""
-    sections = [lowpass[i * BIQUAD : (i + 1) * BIQUAD] for i in range(LOWPASS_SECTIONS)]
+    sections = [chain[i * BIQUAD : (i + 1) * BIQUAD] for chain in (lowpass, ground_lowpass)
+                for i in range(LOWPASS_SECTIONS)]
     sections += [bandstop, post]
     return _all([ca.logic_and(ca.fabs(a[4]) < 1.0, ca.fabs(a[3]) < 1.0 + a[4])
                  for a in sections])
@@ -347,33 +374,62 @@ def _weights(P: VectorView, n: int) -> ca.SX:
     return P.vector(names)
 
 
+@dataclass(frozen=True)
+class Lowpass:
+    """A conditioning low-pass designed from its pass and stop edges (``buttord`` + ``butter``
+    at 3 dB / 25 dB, :mod:`models.conditioning.online`)."""
+
+    order: ca.SX
+    corner: ca.SX
+    """The analog corner (rad/s) of the bilinear design."""
+    sections: ca.SX
+    adjusted: ca.SX
+    """The order was capped at ``MAX_ORDER``, or the stop edge was not above the pass edge
+    and ``STOP_PER_PASS`` times the pass edge was used."""
+    latency: ca.SX
+    """Its signal path's latency at low frequency: the low-pass's DC group delay, the two
+    stencils' delay and the force lag ``f_lag``."""
+
+
+def lowpass_design(pass_hz, stop_hz, f_lag, h: float) -> Lowpass:
+    """The conditioning low-pass of a signal path sampled every ``h`` from its edges (Hz) and the
+    force lag ``f_lag`` (s) that the path's latency includes."""
+    fs = 1.0 / h
+    inconsistent = stop_hz <= pass_hz * (1.0 + 1e-9)
+    stop_hz = ca.if_else(inconsistent, ca.fmin(STOP_PER_PASS * pass_hz, 0.495 * fs), stop_hz)
+    order = buttord_order(pass_hz, stop_hz, fs, PASS_RIPPLE_DB, STOP_ATTENUATION_DB)
+    adjusted = ca.logic_or(inconsistent, order > MAX_ORDER)
+    order = ca.fmax(1.0, ca.fmin(order, MAX_ORDER))
+    corner = butterworth_corner(order, pass_hz, fs, PASS_RIPPLE_DB)
+    latency = butterworth_dc_group_delay(order, corner) + ALIGN_DELAY * h + f_lag
+    return Lowpass(order, corner, butterworth_lowpass_sections(order, corner, fs), adjusted,
+                   latency)
+
+
 def _init_function(params: tuple[Variable, ...], n: int, layout: VectorLayout) -> ca.Function:
     fs = 1.0 / STEP_SIZE
     p = ca.SX.sym("p", len(params))
     P = VectorLayout.of_names(v.name for v in params).view(p)
-    pass_hz = P["cond_pass_hz"]
-    inconsistent = P["cond_stop_hz"] <= pass_hz * (1.0 + 1e-9)
-    stop_hz = ca.if_else(inconsistent, ca.fmin(STOP_PER_PASS * pass_hz, 0.495 * fs),
-                         P["cond_stop_hz"])
-    order = buttord_order(pass_hz, stop_hz, fs, PASS_RIPPLE_DB, STOP_ATTENUATION_DB)
-    adjusted = ca.logic_or(inconsistent, order > MAX_ORDER)
-    order = ca.fmax(1.0, ca.fmin(order, MAX_ORDER))
-    omega_c = butterworth_corner(order, pass_hz, fs, PASS_RIPPLE_DB)
     f_lag = ca.fmin(ca.fmax(P["F_lag"], 0.0), MAX_F_LAG)
-    latency = butterworth_dc_group_delay(order, omega_c) + ALIGN_DELAY * STEP_SIZE + f_lag
-    lowpass = butterworth_lowpass_sections(order, omega_c, fs)
+    seat = lowpass_design(P["cond_pass_hz"], P["cond_stop_hz"], f_lag, STEP_SIZE)
+    under = lowpass_design(P["identify_cond_pass_hz"], P["identify_cond_stop_hz"], f_lag,
+                           STEP_SIZE)
+    identify = P["base_identify"] > 0.5
     bandstop = bandstop2(P["bandstop_low_hz"], P["bandstop_high_hz"], fs, P["bandstop"])
     post = butterworth_lowpass2(P["post_lowpass_hz"], fs)
     c = constants_layout().assemble({
-        "lowpass": lowpass,
+        "lowpass": seat.sections,
+        "ground_lowpass": under.sections,
         "bandstop": bandstop,
         "post": post,
         "lag": first_order_lag(f_lag, fs),
-        "identify": identification.constants(P, latency, STEP_SIZE, order, omega_c, f_lag),
-        "order": order,
-        "latency": latency,
-        "adjusted": adjusted,
-        "stable": _sections_stable(lowpass, bandstop, post),
+        "identify": identification.constants(P, under.latency, STEP_SIZE, under.order,
+                                             under.corner, f_lag),
+        "order": seat.order,
+        "latency": seat.latency,
+        "handover_delay": handover_delay(seat.latency - under.latency, STEP_SIZE),
+        "adjusted": ca.logic_or(seat.adjusted, ca.logic_and(identify, under.adjusted)),
+        "stable": _sections_stable(seat.sections, under.sections, bandstop, post),
     })
     q_mid = 0.5 * (P.vector(joint_names("q_min", n)) + P.vector(joint_names("q_max", n)))
     x0 = layout.assemble({"good": ca.vertcat(q_mid, ca.SX.zeros(3)), "gain": 1.0,
@@ -499,7 +555,8 @@ def safety(u: ca.SX, S: VectorView, P: VectorView, n: int, h: float) -> Safety:
 
 @dataclass(frozen=True)
 class Conditioned:
-    """The conditioned signals on the common time base, and the filters' next states."""
+    """The conditioned signals on one signal path's common time base, and its filters' next
+    states."""
 
     q: ca.SX
     dq: ca.SX
@@ -509,13 +566,13 @@ class Conditioned:
     """The IMU's pitch rate."""
     alpha_imu: ca.SX
     state: dict
-    """Next values of ``lag``, ``lowpass``, ``q_hist``, ``dq_hist``, ``F_hist``,
-    ``w_hist``, ``a_imu_hist``."""
+    """Next values of the signal path's parts (:func:`signal_path_layout`), or, from
+    :func:`signal_path`, of the state part that holds the path."""
 
 
-def _lagged(clean: ca.SX, S: VectorView, C: VectorView, started, n: int):
-    """The inputs with the joint angles and the IMU rate through the bucket force's lag
-    (``F_lag``), and the lag's next states."""
+def aligned_inputs(clean: ca.SX, S: VectorView, C: VectorView, started, n: int):
+    """Stage 2a: the inputs with the joint angles and the IMU rate through the bucket force's
+    lag (``F_lag``), and the lag's next states (``lag``); both signal paths start from them."""
     out = [clean[i] for i in range(n + 3)]
     rest = ca.vertcat(*[biquad_steady_state(C["lag"], clean[i]) for i in [*range(n), n + 2]])
     state = ca.if_else(started, S["lag"], rest)
@@ -526,16 +583,14 @@ def _lagged(clean: ca.SX, S: VectorView, C: VectorView, started, n: int):
     return out, ca.vertcat(*lag_next)
 
 
-def conditioning(clean: ca.SX, S: VectorView, C: VectorView, started, n: int,
+def conditioning(aligned: list, clean: ca.SX, S: VectorView, sections: ca.SX, started, n: int,
                  h: float) -> Conditioned:
-    """Stage 2: the force-lag alignment, forward low-pass, stencils with their delay, one
-    common time base.
+    """Stage 2b: forward low-pass (the cascade ``sections``), stencils with their delay, one
+    common time base; ``S`` is the signal path's state (:func:`signal_path_layout`).
 
     At the first sample every filter and delay line rests at the first clean input.
     """
     channels = n + 3
-    aligned, lag_next = _lagged(clean, S, C, started, n)
-    sections = C["lowpass"]
     per = 2 * LOWPASS_SECTIONS
     rest = ca.vertcat(*[cascade_steady_state(sections, clean[i]) for i in range(channels)])
     lowpass = ca.if_else(started, S["lowpass"], rest)
@@ -561,17 +616,17 @@ def conditioning(clean: ca.SX, S: VectorView, C: VectorView, started, n: int,
     a_imu_now = nine_point_causal(w_win[0], h)
     a_win, a_hist = _history(S["a_imu_hist"], started, [a_imu_now], STENCIL_DELAY, [0.0])
     return Conditioned(q, dq, ddq, F, w_win[0][0], a_win[0][0], {
-        "lag": lag_next, "lowpass": ca.vertcat(*lowpass_next), "q_hist": q_hist,
-        "dq_hist": dq_hist, "F_hist": F_hist, "w_hist": w_hist, "a_imu_hist": a_hist,
+        "lowpass": ca.vertcat(*lowpass_next), "q_hist": q_hist, "dq_hist": dq_hist,
+        "F_hist": F_hist, "w_hist": w_hist, "a_imu_hist": a_hist,
     })
 
 
 def base_motion(signals: Conditioned, S: VectorView, P: VectorView, started,
                 h: float) -> Conditioned:
-    """Stage 2b: joint 1's angle, rate and acceleration from the seat's sensors: the
+    """Stage 2c: joint 1's angle, rate and acceleration from the seat's sensors: the
     inclinometer's tilt blended with the integrated IMU rate, the IMU's rate and its derivative
     (:mod:`models.seat.base_pitch`), in place of the inclinometer's reading and its
-    derivatives."""
+    derivatives; ``S`` is the signal path's state."""
     pitch = base_pitch.base_pitch(signals.q[0], signals.omega, signals.alpha_imu, S["pitch"],
                                   started, P, h)
 
@@ -582,6 +637,18 @@ def base_motion(signals: Conditioned, S: VectorView, P: VectorView, started,
                    dq=with_base(signals.dq, pitch.omega),
                    ddq=with_base(signals.ddq, pitch.alpha),
                    state=signals.state | {"pitch": pitch.state})
+
+
+def signal_path(aligned: list, clean: ca.SX, S: VectorView, part: str, sections: ca.SX,
+                P: VectorView, started, n: int, h: float) -> Conditioned:
+    """Stages 2b and 2c on the signal path held in the state part ``part``, through the
+    low-pass ``sections``: the seat command's (``signals``, at ``cond_pass_hz``) or the
+    ground identification's (``ground_signals``, at ``identify_cond_pass_hz``)."""
+    layout = signal_path_layout(n)
+    path = layout.view(S[part])
+    signals = base_motion(conditioning(aligned, clean, path, sections, started, n, h), path, P,
+                          started, h)
+    return replace(signals, state={part: layout.assemble(signals.state)})
 
 
 # ---------------------------------------------------------------- 3. decomposition
@@ -622,13 +689,17 @@ class Ground:
     """The share of the soil's part handed to the IMU while the identified ground moves (0
     when identification is off)."""
     state: dict
-    """Next value of ``ground``."""
+    """Next values of ``ground``, ``handover_line`` and ``handover_tick``."""
 
 
 def ground(checks: Safety, signals: Conditioned, model: Decomposed, u: ca.SX, S: VectorView,
            C: VectorView, P: VectorView, started, n: int, h: float) -> Ground:
-    """Stage 3b: the ground's ``k_b``, ``c_b``: identified with ``base_identify``, else the
-    parameters (:mod:`models.seat.identification`)."""
+    """Stage 3b: the ground's ``k_b``, ``c_b``: identified with ``base_identify`` from the
+    identification's own signal path (``signals``, ``model``: :func:`signal_path` at
+    ``identify_cond_pass_hz``), else the parameters (:mod:`models.seat.identification`); the
+    hand-over's share while the estimate moves reaches the seat command's path
+    ``c["handover_delay"]`` ticks late, as late as that path's signals (:func:`_ticked_delay`).
+    """
     fresh = ca.logic_not(checks.held)
     measured = identification.BaseMeasurement(
         theta=signals.q[0], omega=signals.omega,
@@ -642,10 +713,37 @@ def ground(checks: Safety, signals: Conditioned, model: Decomposed, u: ca.SX, S:
     kern = coupled_model.kern_share(model.tau[0], signals.F[1], P, n)
     estimate = identification.identify_ground(S["ground"], measured, inputs_good, kern,
                                               started, P, C["identify"], h)
+    unsettled, line = _ticked_delay(S["handover_line"], S["handover_tick"], started,
+                                    estimate.unsettled, C["handover_delay"])
     identify = P["base_identify"] > 0.5
     return Ground(ca.if_else(identify, estimate.k_b, P["k_b"]),
                   ca.if_else(identify, estimate.c_b, P["c_b"]),
-                  ca.if_else(identify, estimate.unsettled, 0.0), {"ground": estimate.state})
+                  ca.if_else(identify, unsettled, 0.0), {"ground": estimate.state} | line)
+
+
+def handover_delay(lead, h: float):
+    """The ticks of delay (0 … ``HANDOVER_TICKS``) whose mean, ``HANDOVER_TICK`` times
+    the ticks less 1.5 steps (:func:`_ticked_delay`: a sample is 1 … ``HANDOVER_TICK`` steps
+    older than its tick), is nearest the seat path's ``lead`` (s) of latency over the
+    identification's; 0 when that path is not the slower."""
+    ticks = ca.floor((lead / h + 1.5) / HANDOVER_TICK + 0.5)
+    return ca.if_else(lead > 0, ca.fmin(ca.fmax(ticks, 0.0), HANDOVER_TICKS), 0.0)
+
+
+def _ticked_delay(line: ca.SX, tick, started, now, delay) -> tuple[ca.SX, dict]:
+    """``now`` as it was ``delay`` ticks ago (0 … ``HANDOVER_TICKS``, integer-valued; 0:
+    ``now`` itself), from the delay ``line`` that takes a sample every ``HANDOVER_TICK``
+    steps (``tick`` counts the steps since, oldest sample first; filled with ``now`` at the first
+    step); returns it and the next ``handover_line`` and ``handover_tick``."""
+    line = ca.if_else(started, line, ca.repmat(now, HANDOVER_TICKS, 1))
+    tick = ca.if_else(started, tick, 0.0)
+    value = now
+    for back in range(1, HANDOVER_TICKS + 1):
+        value = ca.if_else(delay == back, line[HANDOVER_TICKS - back], value)
+    take = tick >= HANDOVER_TICK - 1
+    shifted = ca.vertcat(line[1:], now)
+    return value, {"handover_line": ca.if_else(take, shifted, line),
+                   "handover_tick": ca.if_else(take, 0.0, tick + 1.0)}
 
 
 # ---------------------------------------------------------------- 4. seat transfer
@@ -848,9 +946,15 @@ def _step_function(
 
     checks = safety(u, S, P, n, h)
     started = S["started"] > 0.5
-    signals = base_motion(conditioning(checks.clean, S, C, started, n, h), S, P, started, h)
+    aligned, lag_next = aligned_inputs(checks.clean, S, C, started, n)
+    signals = signal_path(aligned, checks.clean, S, "signals", C["lowpass"], P, started, n, h)
     model = decomposition(signals, P, n)
-    under = ground(checks, signals, model, u, S, C, P, started, n, h)
+    # the ground's identification on its own signal path: its band needs the base's rocking,
+    # which a seat conditioning as narrow as the study's (1 Hz) takes out
+    ground_signals = signal_path(aligned, checks.clean, S, "ground_signals", C["ground_lowpass"],
+                                 P, started, n, h)
+    under = ground(checks, ground_signals, decomposition(ground_signals, P, n), u, S, C, P,
+                   started, n, h)
     transfer = seat_transfer(model, signals, under, S, P, started, n, h)
     chosen = selection(transfer.alpha_sel, signals.alpha_imu, S, C, P, started)
     command = seat_command(chosen.alpha, checks.gain, S, P, started, h)
@@ -862,7 +966,8 @@ def _step_function(
                         command, transfer, C)
     assert y.numel() == n_y
 
-    x_next = layout.assemble({"started": 1.0} | signals.state | transfer.state | chosen.state
+    x_next = layout.assemble({"started": 1.0, "lag": lag_next} | signals.state
+                             | ground_signals.state | transfer.state | chosen.state
                              | command.state | checks.memory | under.state)
     # cse: the stages share subexpressions (the ground's moment's share of the tracks' kern,
     # the machine's weight, the mass matrix's entries): evaluate each once

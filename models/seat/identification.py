@@ -2,8 +2,10 @@
 
 The base's own equation, with the seat's pitch ``θ`` (the inclinometer's tilt blended with the
 integrated IMU rate, :mod:`models.seat.base_pitch`), its rate ``ω`` from the IMU and its
-acceleration ``α`` from the IMU's derivative, all conditioned onto the unit's common time base,
-is linear in both unknowns while the whole track length presses on the ground:
+acceleration ``α`` from the IMU's derivative, all on the identification's own signal path (its
+low-pass ``identify_cond_pass_hz``/``identify_cond_stop_hz``, independent of the seat command's
+conditioning, :func:`models.seat_filter.signal_path`), is linear in both unknowns while the
+whole track length presses on the ground:
 
     y := −d − M_11 α = k_b θ + c_b ω + b
 
@@ -37,7 +39,7 @@ equation holds, the filtered signals keep it.
 ``ϑ`` and ``P`` stay exactly as they are (no forgetting either, so ``P`` never winds up):
 
 - ``base_identify`` is 1;
-- for ``SETTLE_TIME`` (or three times the conditioning's latency, if longer) every input has
+- for ``SETTLE_TIME`` (or three times its signal path's latency, if longer) every input has
   been good (finite, in range, not stale), the IMU's rate has not repeated bit for bit from one
   communication step to the next (a frozen or disconnected sensor; a live, noisy one never
   does; internal steps that reuse their communication step's inputs repeat them by design and
@@ -159,6 +161,11 @@ def identification_parameters(machine: Machine) -> tuple[Variable, ...]:
     return (
         _par("base_identify", "1 = estimate k_b and c_b while running (recursive least squares)"
              " and use the estimates in the seat transfer", 0, type_="Boolean"),
+        _par("identify_cond_pass_hz", "pass edge (3 dB) of the low-pass on the signals the"
+             " ground's identification reads (its own signal path; independent of"
+             " cond_pass_hz)", 10.0, "Hz", lo=0.01, hi=90),
+        _par("identify_cond_stop_hz", "stop edge (25 dB) of the low-pass on the signals the"
+             " ground's identification reads", 20.0, "Hz", lo=0.02, hi=99),
         _par("identify_memory", "forgetting time of the ground's identification", 20.0, "s",
              lo=0.1, hi=3600),
         _par("identify_highpass_hz", "corner of the high-pass on the base's equation that the"

@@ -84,6 +84,7 @@ def enter_initialization(m: Master) -> None:
 UNORDERED = {  # each value within its own range, the pair inverted
     ("bandstop_low_hz", "bandstop_high_hz"): (5.0, 4.0),
     ("cond_pass_hz", "cond_stop_hz"): (10.0, 9.0),
+    ("identify_cond_pass_hz", "identify_cond_stop_hz"): (10.0, 9.0),
     ("q_min[2]", "q_max[2]"): (0.5, 0.4),
 }
 
@@ -124,6 +125,7 @@ def test_a_tunable_set_that_breaks_a_pair_is_refused_and_stores_nothing(unit, or
 def test_python_checks_the_same_pairs(seat):
     assert seat.ordered == (("cond_pass_hz", "cond_stop_hz"),
                             ("bandstop_low_hz", "bandstop_high_hz"),
+                            ("identify_cond_pass_hz", "identify_cond_stop_hz"),
                             *((f"q_min[{k}]", f"q_max[{k}]") for k in range(1, 5)))
     check_parameter_order(seat, {})
     for (low, high), (a, b) in UNORDERED.items():

@@ -343,10 +343,12 @@ def test_a_real_interrupt_of_an_fmu_run_cleans_up(tmp_path, private_tmp, stop, s
 def test_a_run_on_a_site_s_ground_finds_it_while_it_runs(tmp_path):
     """A user's scenario on a ground twice as stiff as the machine file's (``[base]``), run
     through the FMUs with the design that identifies the ground: by the end of the paper cycle
-    the unit's k_b is within 10 % of the site's (the issue's bound; measured 1.1 %) and its c_b
-    within 15 % (measured 12.2 % with this scenario's noise seed: over sixteen seeds c_b ends
-    within 10 % in fourteen, its mean error −2.1 %, models/README.md §4.3), while the same run
-    without identification keeps the file's values."""
+    the unit's k_b and c_b are within 10 % of the site's (the issue's bound; measured 0.6 % and
+    0.6 %, at the run's default conditioning, the study's 1:3 Hz: the identification reads its
+    own 10/20 Hz signal path, and over sixteen seeds c_b ends within 10 % in fourteen, as at
+    10:20 Hz; on a path shared with the seat's conditioning it ended 12 % off, and within 10 % in
+    eight of sixteen seeds, models/README.md §4.3), while the same run without identification
+    keeps the file's values."""
     machine = load_machine()
     k_b, c_b = 2.0 * machine.base.k_b, 2.0 * machine.base.c_b
     site = write_site_scenario(tmp_path, 2.0)
@@ -357,7 +359,7 @@ def test_a_run_on_a_site_s_ground_finds_it_while_it_runs(tmp_path):
         signals = read_run(out).signals
         estimates[design] = (signals["k_b_est"].iloc[-1], signals["c_b_est"].iloc[-1])
     k_est, c_est = estimates["selective_coupled_ground"]
-    assert abs(k_est / k_b - 1.0) <= 0.1 and abs(c_est / c_b - 1.0) <= 0.15
+    assert abs(k_est / k_b - 1.0) <= 0.1 and abs(c_est / c_b - 1.0) <= 0.1
     assert estimates["selective_coupled"] == (machine.base.k_b, machine.base.c_b)
 
 

@@ -130,6 +130,62 @@ def test_feel_on_an_identified_ground_is_the_feel_on_the_known_one(factor):
     assert identified.correlation >= on_file.correlation + 0.02
 
 
+def _handed_over(seat) -> np.ndarray:
+    return (seat["status"].to_numpy().astype(int) & STATUS_GROUND_SETTLING) != 0
+
+
+def test_the_estimate_is_the_same_whatever_the_seat_s_conditioning():
+    """The identification reads its own signal path (``identify_cond_pass_hz``, 10/20 Hz by
+    default): with the seat's conditioning at the study's 1:3 Hz the estimates are those of the
+    10:20 Hz unit, bit for bit, and the hand-over while they move (status bit 256) is that
+    unit's as late as the seat's signals: the latency difference (from the ``latency``
+    outputs, 0.267 s = 53.4 steps) plus 1.5 in steps of four, 14 ticks, its sample taken every
+    fourth step (steps 3, 7, …) and read 14 takes later. A seat path slower by more than 1 s
+    (0.2:0.6 Hz) takes it 50 ticks late, the line's length; an identification path slower
+    than the seat's, at once."""
+    u = ground_record(2.0, 20.0)
+    own = run_seat(MACHINE, u, DESIGN)
+    steps = np.arange(len(u))
+    for pass_hz, ticks in ((1.0, 14), (0.2, 50)):
+        seat = run_seat(MACHINE, u, DESIGN | {"cond_pass_hz": pass_hz,
+                                              "cond_stop_hz": 3.0 * pass_hz})
+        lead = (seat["latency"].iloc[-1] - own["latency"].iloc[-1]) * FS
+        assert min(round((lead + 1.5) / 4.0), 50) == ticks
+        for name in ("k_b_est", "c_b_est"):
+            np.testing.assert_array_equal(seat[name].to_numpy(), own[name].to_numpy())
+        taken = 4 * ((steps - 4) // 4) + 3 - 4 * (ticks - 1)  # the step its sample is from
+        late = steps[taken >= 0]
+        np.testing.assert_array_equal(_handed_over(seat)[late],
+                                      _handed_over(own)[taken[taken >= 0]])
+        assert _handed_over(own).any() and not _handed_over(seat)[: late[0]].any()
+    slow = {"identify_cond_pass_hz": 1.0, "identify_cond_stop_hz": 3.0}
+    both = run_seat(MACHINE, u, DESIGN | slow | {"cond_pass_hz": 1.0, "cond_stop_hz": 3.0})
+    fast_seat = run_seat(MACHINE, u, DESIGN | slow)
+    np.testing.assert_array_equal(fast_seat["c_b_est"].to_numpy(), both["c_b_est"].to_numpy())
+    np.testing.assert_array_equal(_handed_over(fast_seat), _handed_over(both))
+
+
+@pytest.mark.parametrize("factor", [0.5, 2.0])
+def test_at_the_study_s_conditioning_the_ground_is_found_as_at_10_20_hz(factor):
+    """bucket_impact at the unit's default conditioning (the study's 1:3 Hz, which attenuates
+    the base's rocking by 8 to 23 dB): the identified ground ends within 10 % (measured k +0.3 %,
+    c +2.1 % on 0.5×; +3.0 %, +3.7 % on 2×) and the feel within 0.02 of the design told the
+    ground (0.478 against 0.423; 0.440 against 0.433). On one signal path shared with the seat
+    the same runs ended c −63 % and +23 %, the soft ground's feel at 0.183."""
+    scenario = load_scenario("bucket_impact")
+    k_b, c_b = factor * K_FILE, factor * C_FILE
+    run = run_plant(scenario, overrides={"k_b": k_b, "c_b": c_b})
+    u = run.signals[seat_input_columns(MACHINE.n)].to_numpy(dtype=float)
+    truth, t = run.signals["true_ddq1_soil"].to_numpy(), run.signals["t"].to_numpy()
+    study = DESIGN | {"cond_pass_hz": 1.0, "cond_stop_hz": 3.0}
+    seat = run_seat(MACHINE, u, study)
+    assert abs(seat["k_b_est"].iloc[-1] / k_b - 1.0) <= 0.1
+    assert abs(seat["c_b_est"].iloc[-1] / c_b - 1.0) <= 0.1
+    told = run_seat(MACHINE, u, study | {"base_identify": 0, "k_b": k_b, "c_b": c_b})
+    assert (soil_feel(seat["seat_alpha"].to_numpy(), truth, t).correlation
+            >= soil_feel(told["seat_alpha"].to_numpy(), truth, t).correlation - 0.02)
+
+
 def test_over_a_shift_the_identified_ground_keeps_the_known_grounds_feel():
     """The first four 30 s cycles of shift_10min on the stiff ground (2×), where the first
     cycle's dig runs partly on the file's values: over them the identified design's soil
@@ -269,15 +325,15 @@ def test_bad_input_freezes_the_estimate_and_never_corrupts_it(fault):
 
 
 class SeatSlave:
-    """The default machine's SalientSeat FMU (FMI 2.0, through fmpy) set to ``DESIGN``."""
+    """The default machine's SalientSeat FMU (FMI 2.0, through fmpy) set to ``design``."""
 
-    def __init__(self) -> None:
+    def __init__(self, design: dict = DESIGN) -> None:
         self.model = unit_model("SalientSeat", MACHINE)
         self.slave = open_slave(build(self.model)[1])
         self.fmu = self.slave.fmu
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
-        reals = {k: v for k, v in DESIGN.items() if k not in ("coupled", "base_identify")}
+        reals = {k: v for k, v in design.items() if k not in ("coupled", "base_identify")}
         self.fmu.setReal(vrs(self.model, reals), list(reals.values()))
         self.fmu.setBoolean(vrs(self.model, ["coupled", "base_identify"]), [True, True])
         self.fmu.exitInitializationMode()
@@ -315,14 +371,18 @@ def test_a_master_stepping_slower_than_the_unit_still_teaches_it(stride, k_bound
     assert np.all(held == held[0]) and held[0] != K_FILE
 
 
-def test_fmu_equals_the_direct_backend_with_every_new_option():
+@pytest.mark.parametrize("seat_conditioning", [{}, {"cond_pass_hz": 1.0, "cond_stop_hz": 3.0}],
+                         ids=["10:20", "1:3"])
+def test_fmu_equals_the_direct_backend_with_every_new_option(seat_conditioning):
     """The FMU runs the same step: coupled, F_lag and the identification give the direct
-    backend's outputs bit for bit."""
+    backend's outputs bit for bit, the seat's conditioning the identification's or the study's
+    (two signal paths, the hand-over delayed)."""
     u = ground_record(2.0, seconds=12.0)
-    seat = SeatSlave()
+    design = DESIGN | seat_conditioning
+    seat = SeatSlave(design)
     fmu_rows = seat.run(u, 0, len(u))
     seat.close()
-    direct = run_seat(MACHINE, u, DESIGN).to_numpy()
+    direct = run_seat(MACHINE, u, design).to_numpy()
     np.testing.assert_array_equal(fmu_rows, direct)
 
 
