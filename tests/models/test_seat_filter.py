@@ -180,6 +180,24 @@ def test_conditioning_order_is_capped_and_reported():
     assert out(unit, y, "latency")[0] == pytest.approx(delay + 8 / FS, rel=1e-9)
 
 
+def test_the_identification_s_conditioning_is_reported_when_it_is_adjusted_and_in_use():
+    """The identification's own low-pass (``identify_cond_pass_hz``/``identify_cond_stop_hz``)
+    is designed as the seat's: edges asking for more than order 8 set status bit 32 while
+    ``base_identify`` reads that path, and leave it clear while it does not; the seat's own
+    conditioning (``cond_order``, ``latency``) is the same either way."""
+    unit = default_unit()
+    u = np.tile([0.0, 0.7, -1.7, -1.0, 0.0, 0.0, 0.0], (3, 1))
+    steep = {"identify_cond_pass_hz": 10.0, "identify_cond_stop_hz": 11.0}
+    outputs = {}
+    for on in (0, 1):
+        y = simulate(unit, u, unit.parameter_vector(steep | {"base_identify": on}))
+        outputs[on] = y
+        assert bool(int(out(unit, y, "status")[0]) & STATUS_CONDITIONING_ADJUSTED) == bool(on)
+    for name in ("cond_order", "latency"):
+        assert out(unit, outputs[0], name)[0] == out(unit, outputs[1], name)[0]
+    assert signal.buttord(10.0, 11.0, 3.0, 25.0, fs=FS)[0] > MAX_ORDER
+
+
 @pytest.mark.parametrize(("pass_hz", "stop_hz"), [(10.0, 3.0), (90.0, 3.0), (5.0, 5.0)])
 def test_inconsistent_edges_use_three_times_the_pass_edge_and_say_so(pass_hz, stop_hz):
     unit = default_unit()
