@@ -1,9 +1,11 @@
 """FMU speed: one 5 ms step of SalientSeat
 
-- from C (fmu_src/tools/bench_driver.c: setReal + doStep + getReal, 1e6 steps): target <= 2.5 us
+- from C (fmu_src/tools/bench_driver.c: setReal + doStep + getReal, 1e6 steps): target <= 4.5 us
   (2 us until the unit carried the coupled model, the ground's identification and the base's
   pitch estimate, which the generated step evaluates whatever the design selects: measured 1.9
-  us before them, 2.1-2.2 us with them; -O3 measured no faster than -O2),
+  us before them, 2.1-2.2 us with them; -O3 measured no faster than -O2; 2.5 us until the
+  identification read its own signal path, a second conditioning and decomposition: 2.5 us
+  before it, 4.1 us with it, the fastest of five interleaved runs each on a shared machine),
 - through fmpy's FMU2Slave (setReal of all inputs, doStep, getReal/getInteger of all outputs):
   target <= 30 us,
 - and the same step evaluated by CasADi from Python, for comparison;
@@ -26,7 +28,7 @@ from tests.helpers.compliant_base import compliant_base_record
 from tests.helpers.fmu_support import build, compile_driver, open_slave, start, vrs
 
 C_STEPS = 1_000_000
-C_TARGET_NS = 2500.0
+C_TARGET_NS = 4500.0
 FMPY_TARGET_US = 30.0
 
 
