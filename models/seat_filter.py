@@ -732,9 +732,10 @@ def handover_delay(lead, h: float):
 
 def _ticked_delay(line: ca.SX, tick, started, now, delay) -> tuple[ca.SX, dict]:
     """``now`` as it was ``delay`` ticks ago (0 … ``HANDOVER_TICKS``, integer-valued; 0:
-    ``now`` itself), from the delay ``line`` that takes a sample every ``HANDOVER_TICK``
-    steps (``tick`` counts the steps since, oldest sample first; filled with ``now`` at the first
-    step); returns it and the next ``handover_line`` and ``handover_tick``."""
+    ``now`` itself): the ``delay``-th newest sample of the delay ``line`` (oldest first, filled
+    with ``now`` at the first step), which takes ``now`` after it is read on every
+    ``HANDOVER_TICK``-th step (``tick`` counts the steps since the last take); returns it and
+    the next ``handover_line`` and ``handover_tick``."""
     line = ca.if_else(started, line, ca.repmat(now, HANDOVER_TICKS, 1))
     tick = ca.if_else(started, tick, 0.0)
     value = now
