@@ -25,6 +25,8 @@ K_FILE, C_FILE = MACHINE.base.k_b, MACHINE.base.c_b
 #: Matched to the plant's force estimate (10 ms first-order lag), 10:20 Hz conditioning.
 DESIGN = {"coupled": 1, "F_lag": 0.01, "cond_pass_hz": 10.0, "cond_stop_hz": 20.0,
           "base_identify": 1}
+#: The seat's conditioning at the study's 1:3 Hz (the unit's default).
+STUDY_CONDITIONING = {"cond_pass_hz": 1.0, "cond_stop_hz": 3.0}
 
 
 @cache
@@ -159,7 +161,7 @@ def test_the_estimate_is_the_same_whatever_the_seat_s_conditioning():
                                       _handed_over(own)[taken[taken >= 0]])
         assert _handed_over(own).any() and not _handed_over(seat)[: late[0]].any()
     slow = {"identify_cond_pass_hz": 1.0, "identify_cond_stop_hz": 3.0}
-    both = run_seat(MACHINE, u, DESIGN | slow | {"cond_pass_hz": 1.0, "cond_stop_hz": 3.0})
+    both = run_seat(MACHINE, u, DESIGN | slow | STUDY_CONDITIONING)
     fast_seat = run_seat(MACHINE, u, DESIGN | slow)
     np.testing.assert_array_equal(fast_seat["c_b_est"].to_numpy(), both["c_b_est"].to_numpy())
     np.testing.assert_array_equal(_handed_over(fast_seat), _handed_over(both))
@@ -177,7 +179,7 @@ def test_at_the_study_s_conditioning_the_ground_is_found_as_at_10_20_hz(factor):
     run = run_plant(scenario, overrides={"k_b": k_b, "c_b": c_b})
     u = run.signals[seat_input_columns(MACHINE.n)].to_numpy(dtype=float)
     truth, t = run.signals["true_ddq1_soil"].to_numpy(), run.signals["t"].to_numpy()
-    study = DESIGN | {"cond_pass_hz": 1.0, "cond_stop_hz": 3.0}
+    study = DESIGN | STUDY_CONDITIONING
     seat = run_seat(MACHINE, u, study)
     assert abs(seat["k_b_est"].iloc[-1] / k_b - 1.0) <= 0.1
     assert abs(seat["c_b_est"].iloc[-1] / c_b - 1.0) <= 0.1
@@ -371,7 +373,7 @@ def test_a_master_stepping_slower_than_the_unit_still_teaches_it(stride, k_bound
     assert np.all(held == held[0]) and held[0] != K_FILE
 
 
-@pytest.mark.parametrize("seat_conditioning", [{}, {"cond_pass_hz": 1.0, "cond_stop_hz": 3.0}],
+@pytest.mark.parametrize("seat_conditioning", [{}, STUDY_CONDITIONING],
                          ids=["10:20", "1:3"])
 def test_fmu_equals_the_direct_backend_with_every_new_option(seat_conditioning):
     """The FMU runs the same step: coupled, F_lag and the identification give the direct
