@@ -13,8 +13,9 @@ design written for four links does not stop a three-link machine from using the 
 
 :func:`check_parameters` is the one validation of parameter values: known names, numbers (an
 ``Integer`` parameter takes whole numbers only, a ``Boolean`` one ``true``/``false`` or 0/1), the
-unit's min/max, and the pairs that must be ordered (:data:`ORDERED_PAIRS`) on the values the unit
-will run with (defaults, then the design, then the overrides).
+unit's min/max, and the pairs that must be ordered (the unit's own, ``StepModel.ordered``,
+which its FMU also refuses) on the values the unit will run with (defaults, then the design,
+then the overrides).
 """
 
 from __future__ import annotations
@@ -37,13 +38,6 @@ DEFAULT_DESIGNS = Path(__file__).resolve().parent.parent / "scenarios" / "design
 
 #: Weight families that take one value for every link (``w_grav = 1.0``).
 LINK_FAMILIES = ("w_grav", "w_vel", "w_acc")
-
-#: Parameters that must be strictly ordered, low < high (``{i}`` is any link index).
-ORDERED_PAIRS = (
-    ("cond_pass_hz", "cond_stop_hz"),
-    ("bandstop_low_hz", "bandstop_high_hz"),
-    ("q_min[{i}]", "q_max[{i}]"),
-)
 
 _INDEXED = re.compile(r"^(?P<family>[A-Za-z_]+)\[(?P<index>[0-9]+)\]$")
 
@@ -91,27 +85,14 @@ def _expanded(parameters: dict[str, Any], table: dict[str, Variable]) -> dict[st
     return out
 
 
-def ordered_pairs(names: list[str] | set[str]) -> list[tuple[str, str]]:
-    """The pairs of :data:`ORDERED_PAIRS` whose both names are among ``names``."""
-    out = []
-    for low, high in ORDERED_PAIRS:
-        if "{i}" not in low:
-            candidates = [(low, high)]
-        else:
-            stem = low.split("[")[0]
-            indices = [n[len(stem) + 1:-1] for n in names if n.startswith(f"{stem}[")]
-            candidates = [(low.format(i=i), high.format(i=i)) for i in indices]
-        out += [(a, b) for a, b in candidates if a in names and b in names]
-    return out
-
-
-def check_order(values: dict[str, float], given: set[str], source: str, where: str,
-                labels: dict[str, str] | None = None) -> None:
-    """Refuse ``values`` whose ordered pairs are not strictly increasing; ``given`` are the
-    names the user set (at least one of a pair must be, else the fault is not theirs);
-    ``labels`` show a name as the user wrote it (an option such as ``--pass-hz``)."""
+def check_order(unit: StepModel, values: dict[str, float], given: set[str], source: str,
+                where: str, labels: dict[str, str] | None = None) -> None:
+    """Refuse ``values`` (every parameter of ``unit``) that break one of the unit's ordered
+    pairs (``StepModel.ordered``, the pairs its FMU refuses); ``given`` are the names the user
+    set (at least one of a pair must be, else the fault is not theirs); ``labels`` show a name
+    as the user wrote it (an option such as ``--pass-hz``)."""
     labels = labels or {}
-    for low, high in ordered_pairs(set(values)):
+    for low, high in unit.ordered:
         if (low in given or high in given) and not values[low] < values[high]:
             raise DesignError(
                 f"{source}: {where}: '{labels.get(low, low)}' = {values[low]:g} must be below"
@@ -134,7 +115,7 @@ def check_parameters(unit: StepModel, parameters: dict[str, Any], source: str, w
             raise _unknown(source, where, key, table)
         out[key] = _number(source, where, labels.get(key, key), value, table[key])
     effective = {v.name: float(v.start) for v in unit.parameters} | (base or {}) | out
-    check_order(effective, set(out), source, where, labels)
+    check_order(unit, effective, set(out), source, where, labels)
     return out
 
 

@@ -4,6 +4,8 @@ checked the same way (names, integers, Booleans, ranges, ordered pairs)."""
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from harness.designs import (
@@ -14,6 +16,7 @@ from harness.designs import (
     select_design,
 )
 from models.fmu.registry import unit_model
+from models.fmu.step_model import order_violations
 from models.machine import load_machine
 from models.mechanics.decomposition import source_names
 from tests.helpers.machines import write_machine
@@ -130,8 +133,26 @@ def test_set_overrides(unit):
      "'cond_pass_hz' = 20 must be below 'cond_stop_hz' = 10"),
     (["bandstop_low_hz=6"], None, "'bandstop_low_hz' = 6 must be below 'bandstop_high_hz' = 5"),
     (["q_min[2]=1.5"], None, r"'q_min\[2\]' = 1.5 must be below 'q_max\[2\]' = 1.2"),
+    (["identify_cond_pass_hz=30"], None,
+     "'identify_cond_pass_hz' = 30 must be below 'identify_cond_stop_hz' = 20"),
 ])
 def test_ordered_pairs_are_refused_on_the_values_the_unit_would_run_with(unit, items, base,
                                                                          expected):
     with pytest.raises(DesignError, match=expected):
         parse_overrides(unit, items, base)
+
+
+def test_every_pair_the_fmu_refuses_is_refused_here(unit_n):
+    """The FMU refuses an unordered pair at initialisation (``StepModel.ordered``; its C check
+    is tested in tests/fmu_src/test_fmu_checks.py); a command refuses the same values before
+    any run, on every machine size, so the direct backend never runs what the FMU would refuse.
+    Each pair set equal (equal is not below) and then reversed, one name at a time."""
+    n, unit = unit_n
+    defaults = {v.name: float(v.start) for v in unit.parameters}
+    assert len(unit.ordered) == 3 + n  # two filters' edges, the band-stop, a range per link
+    for low, high in unit.ordered:
+        for name, value in ((low, defaults[high]), (high, defaults[low])):
+            assert order_violations(unit, {name: value})
+            with pytest.raises(DesignError, match=re.escape(f"'{low}' = ")):
+                parse_overrides(unit, [f"{name}={value!r}"])
+        assert parse_overrides(unit, [f"{low}={defaults[low]!r}"]) == {low: defaults[low]}
