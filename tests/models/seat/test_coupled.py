@@ -20,7 +20,7 @@ from models.fmu.registry import unit_model
 from models.machine import Machine, load_machine
 from models.plant.hydraulics import actuators
 from models.plant.tracks import track_moment, tracks
-from models.seat.identification import MIN_TILT_SWING
+from models.seat.identification import KERN_SHARE_MAX, MIN_TILT_SWING, SETTLE_TIME
 from models.seat_filter import STATUS_BEYOND_RANGE
 from tests.helpers.conditioning_reference import causal_conditioned
 from tests.helpers.kinematics import geometric_model
@@ -316,3 +316,45 @@ def test_shipped_coupled_designs_are_the_bucket_force_through_the_machine():
         assert weights == {"w_ext": 1.0}
     assert designs["selective_coupled_ground"].parameters["base_identify"] == 1
     assert designs["selective_coupled_soft"].parameters["post_lowpass_hz"] == 4.0
+
+
+def test_identification_learns_again_a_settling_time_after_the_spring_and_after_bad_input():
+    """The locked machine on twice its file's ground, rocked by a 3 kN sway at 1.7 Hz. A bucket
+    pulled up by 19 kN from 3 s to 5 s lifts the tracks' edge (the linear law's moment up to
+    2 of the kern): the unit sees the ground's moment through its conditioning, a latency ``L``
+    late, and learns again ``SETTLE_TIME`` after that, ``L + SETTLE_TIME`` after the last
+    sample off the spring (measured 0.39 s). The same sway with the IMU's rate NaN from 3 s to
+    5 s instead: the estimate learns nothing during the spell and again ``SETTLE_TIME`` after
+    it, to the sample (measured 0.300 s). (Waiting one latency after a spell off the spring
+    instead was measured and not kept, models/README.md §4.3.)"""
+    machine = load_machine()
+    site = dataclasses.replace(machine, base=dataclasses.replace(
+        machine.base, k_b=2.0 * machine.base.k_b, c_b=2.0 * machine.base.c_b))
+    settings = RIGID_BASE | locked_attachment(machine) | {"base_identify": 1}
+    t = np.arange(0.0, 10.0, 1.0 / FS)
+    sway = 3e3 * np.sin(2.0 * np.pi * 1.7 * t) * np.clip(t / 0.5, 0.0, 1.0)
+    pulled = np.clip((t - 3.0) / 0.1, 0.0, 1.0) * np.clip((5.0 - t) / 0.1, 0.0, 1.0)
+
+    def learning_after(F: np.ndarray, spoiled: np.ndarray | None = None):
+        run = rigid_base_run(site, t, F)
+        u = rigid_base_inputs(machine, run, F)
+        if spoiled is not None:
+            u[spoiled, 6] = np.nan
+        out = simulate(u, settings)
+        learnt = np.flatnonzero(np.diff(out["k_b_est"]) != 0.0) + 1
+        return run, out["latency"][-1], learnt
+
+    F = np.column_stack([np.zeros_like(t), -(19e3 * pulled + sway)])
+    run, latency, learnt = learning_after(F)
+    off = np.flatnonzero(linear_kern_share(site, run, F) > KERN_SHARE_MAX)
+    assert t[off].min() < 3.5 and t[off].max() > 4.8
+    first = learnt[learnt > off[-1]][0]
+    assert t[first] - t[off[-1]] == pytest.approx(latency + SETTLE_TIME, abs=0.02)
+
+    sway_only = np.column_stack([np.zeros_like(t), -sway])
+    bad = (t >= 3.0) & (t < 5.0)
+    _, _, learnt = learning_after(sway_only, bad)
+    spell = np.flatnonzero(bad)
+    assert not np.any((learnt >= spell[0]) & (learnt <= spell[-1]))
+    first = learnt[learnt > spell[-1]][0]
+    assert t[first] - t[spell[-1]] == pytest.approx(SETTLE_TIME, abs=1.0 / FS)
