@@ -146,7 +146,8 @@ def test_every_pair_the_fmu_refuses_is_refused_here(unit_n):
     """The FMU refuses an unordered pair at initialisation (``StepModel.ordered``; its C check
     is tested in tests/fmu_src/test_fmu_checks.py); a command refuses the same values before
     any run, on every machine size, so the direct backend never runs what the FMU would refuse.
-    Each pair set equal (equal is not below) and then reversed, one name at a time."""
+    Each name in turn is set to its partner's default (equal is not below); the default
+    itself passes."""
     n, unit = unit_n
     defaults = {v.name: float(v.start) for v in unit.parameters}
     assert len(unit.ordered) == 3 + n  # two filters' edges, the band-stop, a range per link
