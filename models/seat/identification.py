@@ -24,12 +24,15 @@ regressors ``θ_f``, ``ω_f`` biases least squares toward zero, so the band is k
 rocking: 0.5 … 3 Hz for the default machine, whose rocking mode lies at 1.3 … 2.4 Hz between a
 loaded bucket on soft ground and an empty one on ground twice as stiff.) In relative units,
 ``ϑ = (k_b/k₀, c_b/c₀)`` with the parameters ``k₀ = k_b``, ``c₀ = c_b`` as the prior, the
-regressor is ``φ = (k₀ θ_f, c₀ ω_f)/τ_s`` (``τ_s = TORQUE_SCALE``), and recursive least squares
-with exponential forgetting ``λ = 1 − h/identify_memory`` runs
+regressor is ``φ = (k₀ θ_f, c₀ ω_f)/τ_s`` with the torque scale ``τ_s = k₀ θ_s``
+(:data:`PRIOR_TILT`), and recursive least squares with exponential forgetting
+``λ = 1 − h/identify_memory`` runs
 
     e = y_f/τ_s − φᵀϑ,   g = Pφ / (λ + φᵀPφ),   ϑ⁺ = ϑ + g e,   P⁺ = (P − g φᵀP) / λ
 
-starting from ``ϑ = (1, 1)`` and ``P = I``. ``k_b_est``, ``c_b_est`` are bounded to
+starting from ``ϑ = (1, 1)`` and ``P = I``: the prior weighs as much as one sample whose
+band-passed tilt swings by ``θ_s``, on a machine of any size (the relative estimate is
+homogeneous in the machine's mass). ``k_b_est``, ``c_b_est`` are bounded to
 ``[k_b_min, k_b_max]`` and ``[c_b_min, c_b_max]``. While a sample is not usable (below) the
 band's filters rest at the signals' current values, so a spell in which the equation does not
 hold (a lifted edge, a held input) leaves no transient in them: from rest at a sample where the
@@ -95,8 +98,10 @@ from models.machine import Machine
 from models.seat import imu_noise
 from models.vector_layout import VectorLayout, VectorView
 
-#: Torque scale of the relative regression (N·m).
-TORQUE_SCALE = 1e4
+#: The band-passed tilt (rad) one sample of which weighs as much as the prior: the relative
+#: regression's torque scale is ``k₀`` times it (10 kN·m on the shipped machine), so the prior
+#: counts the same against the data on a machine of any size.
+PRIOR_TILT = 5.15e-4
 #: Shortest good-input spell before the estimate learns again (s).
 SETTLE_TIME = 0.3
 #: Averaging time of the excitation's running mean square (s).
@@ -335,8 +340,8 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
     gains = K["noise_gains"]
     noise_spread = variance * (k0 * k0 * gains[0] + c0 * c0 * gains[2])
 
-    phi = torques / TORQUE_SCALE
-    error = y_f / TORQUE_SCALE - ca.dot(phi, theta_est)
+    phi = torques / (k0 * PRIOR_TILT)
+    error = y_f / (k0 * PRIOR_TILT) - ca.dot(phi, theta_est)
     P_phi = cov @ phi
     gain = P_phi / (forget + ca.dot(phi, P_phi))
     theta_new = theta_est + gain * error
@@ -408,7 +413,7 @@ def noise_information(info: ca.SX, variance, gains: ca.SX, k0, c0, M11, forget) 
     ``λ N + σ² g`` (``y``'s noise is ``−M₁₁ α``'s; ``g_ωα`` is 0, :mod:`models.seat.imu_noise`).
     """
     g_tt, g_tw, g_ww, g_ta = (gains[i] for i in range(4))
-    scale = variance / TORQUE_SCALE**2
+    scale = variance / (k0 * PRIOR_TILT) ** 2
     sample = scale * ca.vertcat(k0 * k0 * g_tt, k0 * c0 * g_tw, c0 * c0 * g_ww,
                                 -M11 * k0 * g_ta)
     return forget * info + sample

@@ -24,6 +24,7 @@ from models.seat.identification import KERN_SHARE_MAX, MIN_TILT_SWING, SETTLE_TI
 from models.seat_filter import STATUS_BEYOND_RANGE
 from tests.helpers.conditioning_reference import causal_conditioned
 from tests.helpers.kinematics import geometric_model
+from tests.helpers.machines import scaled_machine_text
 
 FS = 200.0
 PASS_HZ, STOP_HZ = 10.0, 20.0
@@ -358,3 +359,40 @@ def test_identification_learns_again_a_settling_time_after_the_spring_and_after_
     assert not np.any((learnt >= spell[0]) & (learnt <= spell[-1]))
     first = learnt[learnt > spell[-1]][0]
     assert t[first] - t[spell[-1]] == pytest.approx(SETTLE_TIME, abs=1.0 / FS)
+
+
+@pytest.mark.parametrize("mass", [0.25, 4.0])
+def test_identification_weighs_its_prior_alike_on_a_machine_of_any_mass(tmp_path, mass):
+    """The locked machine on twice its file's ground, rocked by a 3 kN sway at 1.7 Hz, and the
+    same machine with every mass, inertia, stiffness and damping ``mass`` times as large (its
+    file written by the scaling of the outside machines), rocked by ``mass`` times the force:
+    the same motion (its equation is homogeneous in them). So the base's equation is the same
+    in relative units, and so must the relative estimate be, prior included: ``k_b_est`` and
+    ``c_b_est`` over their file's values agree along the run to 1e-6 on both machines (with a
+    fixed torque unit the prior weighed 16 times more on the machine a quarter as heavy and 16
+    times less on the one four times as heavy: up to 36 % apart here), and both end within 2 %
+    of the site's stiffness and 10 % of its damping."""
+    machine = load_machine()
+    scaled_file = tmp_path / "scaled.toml"
+    scaled_file.write_text(scaled_machine_text(1.0, mass))
+    scaled = load_machine(scaled_file)
+    t = np.arange(0.0, 10.0, 1.0 / FS)
+    sway = 3e3 * np.sin(2.0 * np.pi * 1.7 * t) * np.clip(t / 0.5, 0.0, 1.0)
+    F = np.column_stack([np.zeros_like(t), -sway])
+
+    def relative_estimates(on: Machine, force: np.ndarray):
+        site = dataclasses.replace(on, base=dataclasses.replace(
+            on.base, k_b=2.0 * on.base.k_b, c_b=2.0 * on.base.c_b))
+        run = rigid_base_run(site, t, force)
+        settings = RIGID_BASE | locked_attachment(on) | {"base_identify": 1}
+        seat = run_seat(on, rigid_base_inputs(on, run, force), settings)
+        return (run["q1"], seat["k_b_est"].to_numpy() / site.base.k_b,
+                seat["c_b_est"].to_numpy() / site.base.c_b)
+
+    q1, k_rel, c_rel = relative_estimates(machine, F)
+    q1_scaled, k_scaled, c_scaled = relative_estimates(scaled, mass * F)
+    np.testing.assert_allclose(q1_scaled, q1, rtol=0.0, atol=1e-9)
+    assert np.count_nonzero(np.diff(k_rel)) > 100
+    np.testing.assert_allclose(k_scaled, k_rel, rtol=1e-6)
+    np.testing.assert_allclose(c_scaled, c_rel, rtol=1e-6)
+    assert abs(k_rel[-1] - 1.0) <= 0.02 and abs(c_rel[-1] - 1.0) <= 0.1
