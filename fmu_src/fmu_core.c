@@ -6,9 +6,13 @@
  * - The internal steps lie on the grid startTime + k step_size. doStep(t, h) takes any
  *   0 <= h <= MODEL_MAX_STEP_SIZE; t must meet the end of the previous step (MODEL_TIME_TOLERANCE
  *   of |t| plus MODEL_GRID_TOLERANCE of a step), and t + h must not pass a defined stop time
- *   by more than that tolerance at it. It runs step(x, u, p, c) once for every grid
- *   time in (t, t + h] (MODEL_GRID_TOLERANCE of a step, plus the rounding of t) with the
- *   inputs held; afterwards y is the y of the last call, i.e. after the k-th internal step
+ *   by more than that tolerance at it. The FMU keeps its own time as startTime plus the sum
+ *   of the steps' h, held as the time since the last grid point reached (since_grid),
+ *   so the rounding of a master's t (t += h at any start time) never adds or drops a grid
+ *   point. doStep runs step(x, u, p, c) once for every grid time in that own time's
+ *   (T, T + h] (MODEL_GRID_TOLERANCE of a step, plus four ulps of t: the rounding of a master
+ *   that passes differences of its t0 + k h) with the inputs held; afterwards y is the y of
+ *   the last call, i.e. after the k-th internal step
  *   y_k = step(x_k, u_k).y, held until the next internal step. Outputs at a communication point
  *   therefore never depend on inputs set at that point. Before each internal step the model's
  *   "inputs held" flag (MODEL_HELD_FLAG, if any) says whether it is the first of the call.
@@ -33,7 +37,7 @@
 #include "fmu_core.h"
 #include "model_variables.h"
 
-#define SERIAL_VERSION 2u
+#define SERIAL_VERSION 3u
 #define SERIAL_MAGIC "CASFMUST"
 #define SERIAL_HEADER 80u
 #define SERIAL_VALUES (MODEL_N_X + MODEL_N_C + MODEL_N_U + MODEL_N_P + MODEL_N_Y)
@@ -45,7 +49,8 @@ typedef struct {
     unsigned mode;
     int outputs_current; /* y belongs to the present x, u, p, c (matters in initialization) */
     int stop_defined;
-    uint64_t steps; /* internal steps since the start time (grid points reached) */
+    double since_grid; /* the FMU's own time since the last grid point it reached: the sum of
+                        * the steps' h less the grid points' step sizes (s) */
     double start_time;
     double stop_time;
     double end_time; /* end of the last communication step (the start time before the first) */
@@ -438,15 +443,18 @@ static fmu_status check_value(const fmu_instance *m, const fmu_variable *v, doub
     return FMU_OK;
 }
 
-/* Every ordered pair (lower, upper) of the model must have lower < upper in p. */
+/* Every ordered pair (lower, upper, equal) of the model must have lower < upper in p, or
+ * lower <= upper where equal is set. */
 static fmu_status check_order(const fmu_instance *m, const double *p, const char *what) {
     int i;
     for (i = 0; i < MODEL_N_ORDERED; i++) {
         const fmu_variable *low = &model_variables[model_ordered[i][0]];
         const fmu_variable *high = &model_variables[model_ordered[i][1]];
-        if (!(p[low->index] < p[high->index])) {
-            return fmu_error(m, "%s'%s' = %.17g must be below '%s' = %.17g", what, low->name,
-                             p[low->index], high->name, p[high->index]);
+        const int equal = model_ordered[i][2] != 0u;
+        const double a = p[low->index], b = p[high->index];
+        if (!(equal ? a <= b : a < b)) {
+            return fmu_error(m, "%s'%s' = %.17g must be %s '%s' = %.17g", what, low->name, a,
+                             equal ? "at most" : "below", high->name, b);
         }
     }
     return FMU_OK;
@@ -501,18 +509,26 @@ static double time_tolerance(double t) {
     return MODEL_GRID_TOLERANCE * MODEL_STEP_SIZE + MODEL_TIME_TOLERANCE * fabs(t);
 }
 
-/* The number of grid points startTime + k step_size (k >= 1) at or before t: within
- * MODEL_GRID_TOLERANCE of a step, plus four ulps of t (the rounding of the master's time). */
-static double grid_points_until(const fmu_state *s, double t) {
-    const double slack = MODEL_GRID_TOLERANCE + 4.0 * DBL_EPSILON * fabs(t) / MODEL_STEP_SIZE;
-    const double k = floor((t - s->start_time) / MODEL_STEP_SIZE + slack);
-    return k > 0.0 ? k : 0.0;
+/* How far before a grid point the FMU's own time may end and still reach it (s):
+ * MODEL_GRID_TOLERANCE of a step plus four ulps of the master's time t. */
+static double grid_slack(double t) {
+    return MODEL_GRID_TOLERANCE * MODEL_STEP_SIZE + 4.0 * DBL_EPSILON * fabs(t);
+}
+
+/* The grid points a step of h reaches from the FMU's own time since_grid past the last one,
+ * the master's time at its end being t; *since_grid becomes the time past the last of them. */
+static uint64_t grid_points_reached(double *since_grid, double h, double t) {
+    const double ahead = *since_grid + h;
+    const double k = floor((ahead + grid_slack(t)) / MODEL_STEP_SIZE);
+    const uint64_t count = k > 0.0 ? (uint64_t)k : 0u;
+    *since_grid = count ? ahead - k * MODEL_STEP_SIZE : ahead;
+    return count;
 }
 
 fmu_status fmu_do_step(fmu_instance *m, double t, double h) {
     fmu_state *s = &m->s;
     const double t_tol = time_tolerance(s->end_time);
-    double end, reached;
+    double end, since_grid;
     uint64_t k, count;
     if (!(fabs(t - s->end_time) <= t_tol)) {
         return fmu_error(m,
@@ -534,8 +550,8 @@ fmu_status fmu_do_step(fmu_instance *m, double t, double h) {
         return fmu_error(m, "the step would end at %.17g s, past stopTime = %.17g s", end,
                          s->stop_time);
     }
-    reached = grid_points_until(s, end);
-    count = reached > (double)s->steps ? (uint64_t)reached - s->steps : 0u;
+    since_grid = s->since_grid;
+    count = grid_points_reached(&since_grid, h, end);
     bind_step(m);
     for (k = 0; k < count; k++) {
 #if MODEL_HELD_FLAG >= 0
@@ -543,9 +559,9 @@ fmu_status fmu_do_step(fmu_instance *m, double t, double h) {
 #endif
         if (MODEL_STEP(m->arg, m->res, m->iw, m->w, m->step_mem)) return failed(m, "step");
         memcpy(s->x, m->x_next, sizeof(double) * MODEL_N_X);
-        s->steps++;
     }
     s->end_time = end;
+    s->since_grid = since_grid;
     return FMU_OK;
 }
 
@@ -643,12 +659,13 @@ fmu_status fmu_get(fmu_instance *m, fmu_type type, unsigned vr, double *value) {
 }
 
 /* ---------------------------------------------------------------------------------------------
- * FMU states: in memory (a copy of fmu_state) and serialized (a portable byte layout, version 2,
+ * FMU states: in memory (a copy of fmu_state) and serialized (a portable byte layout, version 3,
  * little-endian, IEEE doubles):
  *   0 magic "CASFMUST" | 8 u32 version | 12 u32 flags (1: outputs current, 2: stop time defined)
  *  16 u64 FNV-1a hash of the model GUID | 24 u32 n_x, n_c, n_u, n_p, n_y | 44 u32 mode
- *  48 u64 steps | 56 f64 start time | 64 f64 stop time | 72 f64 end of the last communication
- *  step | 80 f64 x, c, u, p, y | end u64 FNV-1a hash of all bytes before it
+ *  48 f64 the FMU's own time since the last grid point reached | 56 f64 start time | 64 f64
+ *  stop time | 72 f64 end of the last communication step | 80 f64 x, c, u, p, y | end u64
+ *  FNV-1a hash of all bytes before it
  * A deserialized state is checked like a set (parameters in range and ordered, a mode this FMU
  * can be in, consistent times) and its c is evaluated again from its p.
  */
@@ -799,7 +816,7 @@ fmu_status fmu_state_serialize(fmu_instance *m, const void *state, unsigned char
     out = put_u32(out, MODEL_N_P);
     out = put_u32(out, MODEL_N_Y);
     out = put_u32(out, s->mode);
-    out = put_u64(out, s->steps);
+    out = put_doubles(out, &s->since_grid, 1);
     out = put_doubles(out, &s->start_time, 1);
     out = put_doubles(out, &s->stop_time, 1);
     out = put_doubles(out, &s->end_time, 1);
@@ -825,14 +842,12 @@ static fmu_status check_restored(const fmu_instance *m, const fmu_state *s) {
         (s->stop_defined && !(s->stop_time >= s->start_time)) ||
         !(s->end_time >= s->start_time - time_tolerance(s->start_time)) ||
         (s->mode != FMU_ERROR_MODE &&
-         ((double)s->steps < grid_points_until(s, s->end_time) ||
-          (double)s->steps >
-              grid_points_until(s, s->end_time + time_tolerance(s->end_time))))) {
+         !(s->since_grid >= -grid_slack(s->end_time) && s->since_grid < MODEL_STEP_SIZE))) {
         return fmu_error(m,
                          "%sinconsistent time: start %.17g s, stop %.17g s (defined: %d), end "
-                         "of the last step %.17g s, %llu internal steps",
+                         "of the last step %.17g s, %.17g s past the last grid point reached",
                          what, s->start_time, s->stop_time, s->stop_defined, s->end_time,
-                         (unsigned long long)s->steps);
+                         s->since_grid);
     }
     for (vr = 0; vr < MODEL_N_VARIABLES; vr++) {
         const fmu_variable *v = &model_variables[vr];
@@ -892,7 +907,7 @@ static fmu_status parse_state(const fmu_instance *m, const unsigned char *bytes,
     s->mode = mode;
     s->outputs_current = (flags & 1u) != 0;
     s->stop_defined = (flags & 2u) != 0;
-    in = get_u64(in, &s->steps);
+    in = get_doubles(in, &s->since_grid, 1);
     in = get_doubles(in, &s->start_time, 1);
     in = get_doubles(in, &s->stop_time, 1);
     in = get_doubles(in, &s->end_time, 1);

@@ -17,7 +17,7 @@
  * After each chunk one JSON line goes to stdout: the chunk's steps and seconds (timed around the
  * setReal/doStep/getReal loop only), the resident set size from /proc/self/statm, and, unless
  * --no-scan, how many of the state's x values are subnormal or zero and the smallest nonzero
- * |x| (read from the serialized FMU state, layout version 2, see fmu_src/README.md).
+ * |x| (read from the serialized FMU state, layout version 3, see fmu_src/README.md).
  */
 #define _POSIX_C_SOURCE 200809L
 
@@ -107,7 +107,7 @@ typedef struct {
     double smallest;
 } scan_result;
 
-/* Count subnormal and zero values in x from the serialized state (layout version 2: n_x at
+/* Count subnormal and zero values in x from the serialized state (layout version 3: n_x at
  * byte 24, x from byte 80). */
 static scan_result scan_state(const driver_api *a, fmi2Component c, fmi2Byte **buffer,
                               size_t *capacity) {
@@ -120,8 +120,8 @@ static scan_result scan_state(const driver_api *a, fmi2Component c, fmi2Byte **b
     size = driver_serialize(a, c, state, buffer, capacity);
     driver_check(a->free_state(c, &state), "fmi2FreeFMUstate");
     bytes = (const unsigned char *)*buffer;
-    if (size < 80 || memcmp(bytes, "CASFMUST", 8) != 0 || le_u32(bytes + 8) != 2) {
-        driver_die("unknown serialized state layout (expected CASFMUST version 2)");
+    if (size < 80 || memcmp(bytes, "CASFMUST", 8) != 0 || le_u32(bytes + 8) != 3) {
+        driver_die("unknown serialized state layout (expected CASFMUST version 3)");
     }
     r.n_x = le_u32(bytes + 24);
     if (80 + 8 * (size_t)r.n_x > size) driver_die("serialized state shorter than its x");

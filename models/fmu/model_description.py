@@ -31,7 +31,8 @@ import casadi as ca
 from models.fmu.step_model import StepModel, Variable
 
 #: An internal step belongs to the communication step ``(t, t + h]`` that holds its grid time
-#: within this fraction of an internal step (plus the rounding of ``t`` itself); a step may end
+#: within this fraction of an internal step (plus four ulps of ``t``), ``t`` the FMU's own time
+#: (the start time plus the sum of the steps' ``h``, fmu_src/fmu_core.c); a step may end
 #: this much (relative) past a defined ``stopTime``, as masters round their last point.
 GRID_TOLERANCE = 1e-9
 #: Relative tolerance (of ``|t|``, on top of ``GRID_TOLERANCE`` of a step) with which a
@@ -538,8 +539,8 @@ def documentation_html(model: StepModel, fmi_version: int = 2) -> str:
     setup = "fmi3EnterInitializationMode" if fmi_version == 3 else "fmi2SetupExperiment"
     pairs = ""
     if model.ordered:
-        listed = ", ".join(f"<code>{escape(low)}</code> &lt; <code>{escape(high)}</code>"
-                           for low, high in model.ordered)
+        listed = ", ".join(f"<code>{escape(pair.low)}</code> {'&le;' if pair.equal else '&lt;'}"
+                           f" <code>{escape(pair.high)}</code>" for pair in model.ordered)
         pairs = (f"<li>Parameters that must be ordered: {listed}; an inconsistent pair is"
                  f" refused with {fmi}Error naming both, at <code>{leave_init}</code> and when a"
                  " tunable parameter is set.</li>")
@@ -554,11 +555,14 @@ def documentation_html(model: StepModel, fmi_version: int = 2) -> str:
 startTime + k&middot;{step} s. <code>{fmi}DoStep(t, h)</code> takes any step 0 &lt; h &le;
 {MAX_COMMUNICATION_STEP:g} s (a longer one is refused: split it) and runs every internal step
 whose grid time lies in (t, t + h] (within {GRID_TOLERANCE:g} of a step), with the inputs set
-before the call held. The outputs are those of the last internal step run, held until the next
-one: at a communication point between grid points the master reads the outputs of the grid
-point before it; a step that holds no grid point changes no output. <code>t</code> must meet the
-end of the previous step (relative tolerance {TIME_TOLERANCE:g}, plus {GRID_TOLERANCE:g} of a
-step); with a stop time defined in <code>{setup}</code>, a step past it is refused.</li>
+before the call held; <code>t</code> is here the FMU's own time, the start time plus the sum of
+the steps' <code>h</code>, so a master's rounding of its time (<code>t += h</code> at any start
+time) never adds or drops an internal step. The outputs are those of the last internal step
+run, held until the next one: at a communication point between grid points the master reads
+the outputs of the grid point before it; a step that holds no grid point changes no output.
+The master's <code>t</code> must meet the end of the previous step (relative tolerance
+{TIME_TOLERANCE:g}, plus {GRID_TOLERANCE:g} of a step); with a stop time defined in
+<code>{setup}</code>, a step past it is refused.</li>
 <li>After <code>{leave_init}</code> the outputs are those of the step function on
 the initial state with the initial inputs (the state does not advance). After each
 <code>{fmi}DoStep</code> they are those of its last internal step: outputs at a communication

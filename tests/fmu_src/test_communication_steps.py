@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import subprocess
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -96,6 +97,54 @@ def test_steps_up_to_5_ms_give_the_5_ms_outputs_bit_for_bit(master, models, reco
             np.testing.assert_array_equal(unit.outputs(), reference[k - 1])
             checked.add(k)
     assert checked == set(range(1, len(u)))  # every grid point was read, none skipped
+
+
+#: Masters that step the FMU's own 5 ms, as ``(name, start time, steps)``: ``t += h`` from 0
+#: falls 5.1 ps short of the grid point at its 17,059th step (85.295 s); at 3.2e7 s (a year of
+#: Unix-like time) it loses 1.0 ns a step.
+ROUNDING_MASTERS = (("t += h", 0.0, 17_100), ("t += h", 3.2e7, 2_000),
+                    ("differences of t0 + k h", 3.2e7, 2_000))
+
+
+@pytest.fixture(scope="module")
+def long_runs(models, records):
+    """Per unit, inputs for the longest of :data:`ROUNDING_MASTERS` (the grid record repeated)
+    and the reference's outputs for them."""
+    steps = max(run[2] for run in ROUNDING_MASTERS)
+    runs = {}
+    for name, model in models.items():
+        u = np.tile(records[name], (steps // len(records[name]) + 1, 1))[:steps]
+        runs[name] = u, model.simulate(u)
+    return runs
+
+
+@pytest.mark.parametrize("master_kind, start, steps", ROUNDING_MASTERS)
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("name", UNITS)
+def test_a_master_s_rounding_of_its_time_never_drops_an_internal_step(
+        master, long_runs, name, version, master_kind, start, steps):
+    """Every call of 5 ms runs exactly one internal step, whatever the master's rounding of
+    ``t``: after call k the outputs are the reference's ``y_k`` bit for bit. The master's ``t``
+    itself drifts from ``t0 + k h`` (asserted: by more than the 1e-9 of a step that counting
+    grid points by ``t`` allowed, which ran no internal step in the call where it fell short)."""
+    u, reference = long_runs[name]
+    unit = master(name, version)
+    unit.initialize(start_time=start)
+    t, worst_short = start, 0.0
+    for k in range(steps):
+        unit.set_inputs(u[k])
+        if master_kind == "t += h":
+            h, following = H, t + H
+        else:
+            following = start + (k + 1) * H
+            h = following - t
+        unit.do_step(t, h)
+        t = following
+        worst_short = max(worst_short, float(Fraction(start) + (k + 1) * Fraction(H)
+                                              - Fraction(t)))
+        np.testing.assert_array_equal(unit.outputs(), reference[k])
+    if master_kind == "t += h":
+        assert worst_short > 1e-9 * H
 
 
 @pytest.mark.parametrize("version", [2, 3])

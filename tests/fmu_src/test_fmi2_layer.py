@@ -99,7 +99,7 @@ def test_serialized_state_restores_in_a_fresh_instance(toy, unzipped, slave, u):
     blob = slave.fmu.serializeFMUstate(state)
     slave.fmu.freeFMUstate(state)
     assert bytes(blob[:8]) == b"CASFMUST"
-    assert struct.unpack_from("<I", bytes(blob), 8)[0] == 2
+    assert struct.unpack_from("<I", bytes(blob), 8)[0] == 3
     first = run_slave(slave, toy, u[300:], first=300)
 
     fresh = open_slave(unzipped, "fresh")

@@ -156,7 +156,7 @@ def test_serialized_fmu_state_continues_bit_for_bit_in_a_fresh_instance(toy, bui
     state = slave.getFMUState()
     blob = slave.serializeFMUState(state)
     slave.freeFMUState(state)
-    assert blob[:8] == b"CASFMUST" and struct.unpack_from("<I", blob, 8)[0] == 2
+    assert blob[:8] == b"CASFMUST" and struct.unpack_from("<I", blob, 8)[0] == 3
     first = _run(slave, toy, record[300:600], 300)
     assert slave.getFloat64([time_vr(toy)]) == [pytest.approx(600 * H, rel=1e-12)]
     fresh = _slave(unzipped, "fresh")
