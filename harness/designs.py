@@ -63,6 +63,28 @@ def _number(source: str, where: str, key: str, value: Any, var: Variable) -> flo
     return number
 
 
+def _written_names(table: dict[str, Variable]) -> list[str]:
+    """The parameters as a design writes them: a link family once by its name (``w_grav``),
+    another indexed one once with its indices (``q_min[1…4]``), the others as they are."""
+    indices: dict[str, list[str]] = {}
+    for name in table:
+        match = _INDEXED.match(name)
+        family, index = (match["family"], match["index"]) if match else (name, "")
+        indices.setdefault(family, []).append(index)
+    return [family if family in LINK_FAMILIES or not found[0]
+            else f"{family}[{found[0]}…{found[-1]}]" for family, found in indices.items()]
+
+
+def _nearest(key: str, table: dict[str, Variable]) -> list[str]:
+    """The parameter names nearest ``key``: the close ones, else the few that share its prefix
+    up to the first underscore (``w_foo``: ``w_ext``, ``w_grav`` …)."""
+    close = difflib.get_close_matches(key, [*table, *LINK_FAMILIES], n=3)
+    prefix, underscore, _ = key.partition("_")
+    if close or not underscore:
+        return close
+    return [name for name in _written_names(table) if name.startswith(f"{prefix}_")][:5]
+
+
 def _unknown(source: str, where: str, key: str, table: dict[str, Variable]) -> DesignError:
     match = _INDEXED.match(key)
     family = match["family"] if match else key
@@ -70,9 +92,11 @@ def _unknown(source: str, where: str, key: str, table: dict[str, Variable]) -> D
     if match and members:
         return DesignError(f"{source}: {where}: unknown parameter '{key}': this machine has"
                            f" {members[0]} … {members[-1]}")
-    close = difflib.get_close_matches(key, list(table), n=3)
-    hint = f" (did you mean {', '.join(close)}?)" if close else ""
-    return DesignError(f"{source}: {where}: unknown parameter '{key}'{hint}")
+    near = _nearest(key, table)
+    hint = (f"did you mean {', '.join(near)}?" if near
+            else "expected a SalientSeat parameter, listed in models/README.md under 'The"
+            " SalientSeat FMU'")
+    return DesignError(f"{source}: {where}: unknown parameter '{key}' ({hint})")
 
 
 def _expanded(parameters: dict[str, Any], table: dict[str, Variable]) -> dict[str, Any]:
@@ -92,11 +116,12 @@ def check_order(unit: StepModel, values: dict[str, float], given: set[str], sour
     set (at least one of a pair must be, else the fault is not theirs); ``labels`` show a name
     as the user wrote it (an option such as ``--pass-hz``)."""
     labels = labels or {}
-    for low, high in unit.ordered:
-        if (low in given or high in given) and not values[low] < values[high]:
+    for pair in unit.ordered:
+        low, high = pair.low, pair.high
+        if (low in given or high in given) and not pair.holds(values[low], values[high]):
             raise DesignError(
-                f"{source}: {where}: '{labels.get(low, low)}' = {values[low]:g} must be below"
-                f" '{labels.get(high, high)}' = {values[high]:g}")
+                f"{source}: {where}: '{labels.get(low, low)}' = {values[low]:g} must be"
+                f" {pair.relation} '{labels.get(high, high)}' = {values[high]:g}")
 
 
 def check_parameters(unit: StepModel, parameters: dict[str, Any], source: str, where: str,

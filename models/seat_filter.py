@@ -77,7 +77,7 @@ from models.conditioning.online import (
 )
 from models.conditioning.sizing import PASS_RIPPLE_DB, STOP_ATTENUATION_DB
 from models.conditioning.stencil import STENCIL, STENCIL_DELAY
-from models.fmu.step_model import StepModel, Terminal, Variable
+from models.fmu.step_model import OrderedPair, StepModel, Terminal, Variable
 from models.fmu.step_model import parameter as _par
 from models.machine import Machine
 from models.machine_parameters import chain_vector, joint_names, machine_variables
@@ -222,11 +222,17 @@ def design_parameters(machine: Machine) -> tuple[Variable, ...]:
     )
 
 
-def seat_ordered_pairs(n: int) -> tuple[tuple[str, str], ...]:
-    """The parameter pairs ``(lower, upper)`` that must satisfy ``lower < upper``."""
-    return (("cond_pass_hz", "cond_stop_hz"), ("bandstop_low_hz", "bandstop_high_hz"),
-            ("identify_cond_pass_hz", "identify_cond_stop_hz"),
-            *((f"q_min[{k}]", f"q_max[{k}]") for k in range(1, n + 1)))
+def seat_ordered_pairs(n: int) -> tuple[OrderedPair, ...]:
+    """The parameter pairs that must satisfy ``lower < upper``: the filters' edges, the
+    identification's band, the joints' ranges; and ``lower <= upper``: the identified
+    ground's bounds (equal bounds fix a value: a ground without damping has both at 0)."""
+    return (OrderedPair("cond_pass_hz", "cond_stop_hz"),
+            OrderedPair("bandstop_low_hz", "bandstop_high_hz"),
+            OrderedPair("identify_cond_pass_hz", "identify_cond_stop_hz"),
+            OrderedPair("identify_highpass_hz", "identify_lowpass_hz"),
+            OrderedPair("k_b_min", "k_b_max", equal=True),
+            OrderedPair("c_b_min", "c_b_max", equal=True),
+            *(OrderedPair(f"q_min[{k}]", f"q_max[{k}]") for k in range(1, n + 1)))
 
 
 def seat_terminals(n: int) -> tuple[Terminal, ...]:

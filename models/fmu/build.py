@@ -371,8 +371,9 @@ def model_variables(model: StepModel) -> str:
     for group in (model.parameters, model.inputs, model.outputs):
         rows += [_row(v, i) for i, v in enumerate(group)]
     vr = {v.name: i for i, v in enumerate(model.variables)}
-    pairs = [f"    {{{vr[low]}u, {vr[high]}u}}, /* {low} < {high} */"
-             for low, high in model.ordered] or ["    {0u, 0u}, /* none */"]
+    pairs = [f"    {{{vr[pair.low]}u, {vr[pair.high]}u, {int(pair.equal)}u}},"
+             f" /* {pair.low} {'<=' if pair.equal else '<'} {pair.high} */"
+             for pair in model.ordered] or ["    {0u, 0u, 0u}, /* none */"]
     return "\n".join(
         [
             _generated_note(model).rstrip(),
@@ -382,8 +383,9 @@ def model_variables(model: StepModel) -> str:
             *rows,
             "};",
             "",
-            "/* Parameter pairs (lower, upper) by value reference: lower < upper must hold */",
-            "static const unsigned model_ordered[FMU_LEN(MODEL_N_ORDERED)][2] = {",
+            "/* Parameter pairs (lower, upper, equal) by value reference: lower < upper must hold,",
+            " * or lower <= upper where equal is 1 */",
+            "static const unsigned model_ordered[FMU_LEN(MODEL_N_ORDERED)][3] = {",
             *pairs,
             "};",
             "",

@@ -9,9 +9,10 @@ A co-simulation unit is one pair of CasADi functions and one variable table:
 
 ``inputs``, ``outputs`` and ``parameters`` list the FMU variables in the order of ``u``, ``y``
 and ``p``. Integer and Boolean variables travel as doubles in the vectors; the FMI layer casts.
-``ordered`` lists the parameter pairs ``(lower, upper)`` that must satisfy ``lower < upper``: the
-FMU refuses a violating pair (at the end of initialisation, when a tunable parameter is set, on
-restoring a state) and :func:`check_parameter_order` applies the same pairs in Python.
+``ordered`` lists the parameter pairs (:class:`OrderedPair`) that must satisfy ``lower < upper``
+(or ``lower <= upper`` for bounds that may coincide): the FMU refuses a violating pair (at the
+end of initialisation, when a tunable parameter is set, on restoring a state) and
+:func:`check_parameter_order` applies the same pairs in Python.
 ``held_input_flag`` names a slot of ``x`` through which the FMU tells the step function that an
 internal step reuses the inputs of the one before within one communication step
 (models/README.md §5). The generated C, the modelDescription.xml and the Python reference are
@@ -22,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -77,6 +78,24 @@ class Terminal:
     members: tuple[tuple[str, str], ...]
 
 
+class OrderedPair(NamedTuple):
+    """Two parameters, by name, that must be ordered: ``low < high``, or ``low <= high`` where
+    ``equal`` is true (the bounds of a range, which may coincide to fix a value)."""
+
+    low: str
+    high: str
+    equal: bool = False
+
+    def holds(self, low: float, high: float) -> bool:
+        """Whether the values ``low`` and ``high`` of the pair are in order."""
+        return low <= high if self.equal else low < high
+
+    @property
+    def relation(self) -> str:
+        """What the lower one must be, in a message: "below" or "at most"."""
+        return "at most" if self.equal else "below"
+
+
 @dataclass(frozen=True)
 class StepModel:
     """A co-simulation unit defined once in CasADi (see the module docstring)."""
@@ -93,8 +112,9 @@ class StepModel:
     stop_time: float = DEFAULT_STOP_TIME
     """End of the run the FMU's DefaultExperiment proposes (starting at 0 s)."""
     terminals: tuple[Terminal, ...] = ()
-    #: Parameter pairs ``(lower, upper)`` by name that must satisfy ``lower < upper``.
-    ordered: tuple[tuple[str, str], ...] = ()
+    #: Parameter pairs that must be ordered (plain ``(lower, upper)`` tuples are taken as
+    #: strict :class:`OrderedPair`\ s).
+    ordered: tuple[OrderedPair, ...] = ()
     #: Index in ``x`` of the "inputs held" flag, or None. Before every internal step the FMU
     #: writes 0 there when the step is the first of a communication step (its inputs were set
     #: at a communication point) and 1 when it reuses the inputs of the internal step before it
@@ -103,6 +123,7 @@ class StepModel:
     held_input_flag: int | None = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "ordered", tuple(OrderedPair(*pair) for pair in self.ordered))
         sizes = {
             "u": (self.step.numel_in(1), len(self.inputs)),
             "p": (self.step.numel_in(2), len(self.parameters)),
@@ -125,8 +146,8 @@ class StepModel:
             raise ValueError(f"{self.identifier}: duplicate variable names")
         numeric = {v.name for v in self.parameters if v.type != "Boolean"}
         for pair in self.ordered:
-            unknown = [name for name in pair if name not in numeric]
-            if len(pair) != 2 or unknown:
+            unknown = [name for name in pair[:2] if name not in numeric]
+            if unknown:
                 raise ValueError(f"{self.identifier}: ordered pair {pair!r} must name two"
                                  f" numeric parameters ({', '.join(unknown)} is not one)")
         unordered = order_violations(self, {})
@@ -187,8 +208,9 @@ def order_violations(model: StepModel, values: Mapping[str, float]) -> list[str]
     (FMU names) override the defaults; empty when every pair holds."""
     current = {v.name: float(v.start) for v in model.parameters}
     current.update({name: float(value) for name, value in values.items()})
-    return [f"'{low}' = {current[low]:.17g} must be below '{high}' = {current[high]:.17g}"
-            for low, high in model.ordered if not current[low] < current[high]]
+    return [f"'{pair.low}' = {current[pair.low]:.17g} must be {pair.relation} '{pair.high}' ="
+            f" {current[pair.high]:.17g}"
+            for pair in model.ordered if not pair.holds(current[pair.low], current[pair.high])]
 
 
 def check_parameter_order(model: StepModel, values: Mapping[str, float]) -> None:

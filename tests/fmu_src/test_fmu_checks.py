@@ -85,8 +85,17 @@ UNORDERED = {  # each value within its own range, the pair inverted
     ("bandstop_low_hz", "bandstop_high_hz"): (5.0, 4.0),
     ("cond_pass_hz", "cond_stop_hz"): (10.0, 9.0),
     ("identify_cond_pass_hz", "identify_cond_stop_hz"): (10.0, 9.0),
+    ("identify_highpass_hz", "identify_lowpass_hz"): (3.0, 2.0),
+    ("k_b_min", "k_b_max"): (2e8, 1e8),
+    ("c_b_min", "c_b_max"): (2e6, 1e6),
     ("q_min[2]", "q_max[2]"): (0.5, 0.4),
 }
+#: The pairs that may be equal (bounds that fix a value).
+MAY_BE_EQUAL = {("k_b_min", "k_b_max"), ("c_b_min", "c_b_max")}
+
+
+def relation(pair: tuple[str, str]) -> str:
+    return "at most" if pair in MAY_BE_EQUAL else "below"
 
 
 @pytest.mark.parametrize("version", [2, 3])
@@ -99,7 +108,7 @@ def test_an_unordered_pair_is_refused_at_the_end_of_initialization(unit, seat, s
     m.set_parameter(low, UNORDERED[pair][0])
     m.set_parameter(high, UNORDERED[pair][1])  # disorder is allowed while setting
     m.refused(m.fmu.exitInitializationMode, match=f"'{low}' = ")
-    assert f"must be below '{high}' = " in m.last_error()
+    assert f"must be {relation(pair)} '{high}' = " in m.last_error()
     m.set_parameter(high, UNORDERED[pair][0] + 1.0)  # still in initialization: correct it
     m.fmu.exitInitializationMode()
     m.set_inputs(seat_inputs[0])
@@ -123,22 +132,26 @@ def test_a_tunable_set_that_breaks_a_pair_is_refused_and_stores_nothing(unit, or
 
 
 def test_python_checks_the_same_pairs(seat):
-    assert seat.ordered == (("cond_pass_hz", "cond_stop_hz"),
-                            ("bandstop_low_hz", "bandstop_high_hz"),
-                            ("identify_cond_pass_hz", "identify_cond_stop_hz"),
-                            *((f"q_min[{k}]", f"q_max[{k}]") for k in range(1, 5)))
+    assert seat.ordered == (("cond_pass_hz", "cond_stop_hz", False),
+                            ("bandstop_low_hz", "bandstop_high_hz", False),
+                            ("identify_cond_pass_hz", "identify_cond_stop_hz", False),
+                            ("identify_highpass_hz", "identify_lowpass_hz", False),
+                            ("k_b_min", "k_b_max", True), ("c_b_min", "c_b_max", True),
+                            *((f"q_min[{k}]", f"q_max[{k}]", False) for k in range(1, 5)))
     check_parameter_order(seat, {})
     for (low, high), (a, b) in UNORDERED.items():
         with pytest.raises(ParameterOrderError) as info:
             check_parameter_order(seat, {low: a, high: b})
         assert isinstance(info.value, UserError)
-        assert f"'{low}' = {a:.17g} must be below '{high}' = {b:.17g}" in str(info.value)
+        assert (f"'{low}' = {a:.17g} must be {relation((low, high))} '{high}' = {b:.17g}"
+                in str(info.value))
         assert len(order_violations(seat, {low: a, high: b})) == 1
         assert order_violations(seat, {low: a, high: a + 1.0}) == []
     everything = {name: value for pair, values in UNORDERED.items()
                   for name, value in zip(pair, values, strict=True)}
     assert len(order_violations(seat, everything)) == len(UNORDERED)
     assert order_violations(seat, {"cond_stop_hz": 1.0}) != []  # equal is not below
+    assert order_violations(seat, {"c_b_min": 1e6, "c_b_max": 1e6}) == []  # bounds may meet
 
 
 def test_a_step_model_refuses_pairs_it_cannot_hold():
@@ -214,7 +227,7 @@ def test_a_forged_state_is_refused_and_the_instance_still_works(unit, seat, seat
     m.initialize()
     run(m, seat_inputs[:20], 0)
     blob = serialized(m)
-    assert struct.unpack_from("<I", blob, 8)[0] == 2
+    assert struct.unpack_from("<I", blob, 8)[0] == 3
     step_in_progress, step_canceled = 1 << 4, 1 << 6
     forged = {
         "'theta_max' = -1 is outside its range": {
@@ -228,7 +241,8 @@ def test_a_forged_state_is_refused_and_the_instance_still_works(unit, seat, seat
             44: struct.pack("<I", step_in_progress)},
         "(StepCanceled) is not one this FMU is ever in": {44: struct.pack("<I", step_canceled)},
         "(several)": {44: struct.pack("<I", 0b1100)},
-        "inconsistent time": {48: struct.pack("<Q", 3)},  # 3 internal steps in 20 steps' time
+        # the FMU's own time a whole internal step past the last grid point it reached
+        "inconsistent time": {48: struct.pack("<d", seat.step_size)},
     }
     deserialize = m.fmu.deSerializeFMUstate if version == 2 else m.fmu.deserializeFMUState
     for message, changes in forged.items():

@@ -135,6 +135,10 @@ def test_set_overrides(unit):
     (["q_min[2]=1.5"], None, r"'q_min\[2\]' = 1.5 must be below 'q_max\[2\]' = 1.2"),
     (["identify_cond_pass_hz=30"], None,
      "'identify_cond_pass_hz' = 30 must be below 'identify_cond_stop_hz' = 20"),
+    (["identify_highpass_hz=4"], None,
+     "'identify_highpass_hz' = 4 must be below 'identify_lowpass_hz' = 3"),
+    (["c_b_min=3e6", "c_b_max=2e6"], None,
+     r"'c_b_min' = 3e\+06 must be at most 'c_b_max' = 2e\+06"),
 ])
 def test_ordered_pairs_are_refused_on_the_values_the_unit_would_run_with(unit, items, base,
                                                                          expected):
@@ -146,14 +150,21 @@ def test_every_pair_the_fmu_refuses_is_refused_here(unit_n):
     """The FMU refuses an unordered pair at initialisation (``StepModel.ordered``; its C check
     is tested in tests/fmu_src/test_fmu_checks.py); a command refuses the same values before
     any run, on every machine size, so the direct backend never runs what the FMU would refuse.
-    Each name in turn is set to its partner's default (equal is not below); the default
-    itself passes."""
+    Each name in turn is set to its partner's default (equal is not below), or for bounds that
+    may coincide beyond it (and at it, which passes); the default itself passes."""
     n, unit = unit_n
     defaults = {v.name: float(v.start) for v in unit.parameters}
-    assert len(unit.ordered) == 3 + n  # two filters' edges, the band-stop, a range per link
-    for low, high in unit.ordered:
-        for name, value in ((low, defaults[high]), (high, defaults[low])):
+    # two filters' edges, the identification's band, the band-stop, the identified ground's
+    # two pairs of bounds, a range per link
+    assert len(unit.ordered) == 6 + n
+    assert sum(pair.equal for pair in unit.ordered) == 2
+    for low, high, equal in unit.ordered:
+        margin = (lambda v: abs(v) * 0.5 + 1.0) if equal else (lambda v: 0.0)
+        for name, value in ((low, defaults[high] + margin(defaults[high])),
+                            (high, defaults[low] - margin(defaults[low]))):
             assert order_violations(unit, {name: value})
             with pytest.raises(DesignError, match=re.escape(f"'{low}' = ")):
                 parse_overrides(unit, [f"{name}={value!r}"])
+        if equal:
+            assert not order_violations(unit, {low: defaults[high]})
         assert parse_overrides(unit, [f"{low}={defaults[low]!r}"]) == {low: defaults[low]}

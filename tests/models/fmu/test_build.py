@@ -256,5 +256,5 @@ def test_the_generated_headers_carry_the_python_definitions(toy):
     for bit, category in enumerate(LOG_CATEGORIES):
         assert f"#define {category.macro} (1u << {bit})" in config
     vr = {v.name: i for i, v in enumerate(unit.variables)}
-    assert f"{{{vr['y0']}u, {vr['limit']}u}}, /* y0 < limit */" in table
+    assert f"{{{vr['y0']}u, {vr['limit']}u, 0u}}, /* y0 < limit */" in table
     assert "#define MODEL_HELD_FLAG -1" in fmu_files(toy).files["sources/model_config.h"]
