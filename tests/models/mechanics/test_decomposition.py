@@ -14,9 +14,9 @@ from hypothesis import strategies as st
 from models.machine import Base, Link, Machine, Seat, load_machine
 from models.mechanics.decomposition import decompose, decomposition_function
 
-#: Values of an independent rigid-body library, kept beside the repository (not in it).
-REFERENCE = (Path(__file__).resolve().parents[3].parent / "shared" / "reference"
-             / "decomposition_sk135sr5.csv")
+#: Values of an independent rigid-body library (tests/data/README.md): 24 states of the shipped
+#: machine with their joint torques, external terms and partial torques.
+REFERENCE = Path(__file__).resolve().parents[2] / "data" / "decomposition_sk135sr5.csv"
 
 
 def machine_of(links: list[tuple], gravity: float = 9.81) -> Machine:
@@ -162,9 +162,6 @@ def test_four_links_equal_newton_euler(state, force):
     np.testing.assert_allclose(tau, expected, rtol=0, atol=1e-10 * scale)
 
 
-@pytest.mark.skipif(not REFERENCE.is_file(),
-                    reason=f"the independent reference values are not beside this checkout"
-                    f" ({REFERENCE})")
 def test_reference_values_from_an_independent_library():
     ref = pd.read_csv(REFERENCE)
     machine = load_machine()
