@@ -842,7 +842,8 @@ static fmu_status check_restored(const fmu_instance *m, const fmu_state *s) {
         (s->stop_defined && !(s->stop_time >= s->start_time)) ||
         !(s->end_time >= s->start_time - time_tolerance(s->start_time)) ||
         (s->mode != FMU_ERROR_MODE &&
-         !(s->since_grid >= -grid_slack(s->end_time) && s->since_grid < MODEL_STEP_SIZE))) {
+         !(s->since_grid >= -grid_slack(fmax(fabs(s->start_time), fabs(s->end_time))) &&
+           s->since_grid < MODEL_STEP_SIZE))) {
         return fmu_error(m,
                          "%sinconsistent time: start %.17g s, stop %.17g s (defined: %d), end "
                          "of the last step %.17g s, %.17g s past the last grid point reached",
