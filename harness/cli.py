@@ -82,12 +82,22 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+def check_cache_settings() -> None:
+    """Refuse a bad build-cache setting (``$SALIENT_SEAT_CACHE_DAYS``, ``$SALIENT_SEAT_CACHE``)
+    before any work, not at the first build, nor in every case of a benchmark."""
+    from models.cache_policy import cache_keep_days
+
+    cache_keep_days()
+    if os.environ.get("SALIENT_SEAT_CACHE"):
+        from models.native import cache_dir  # loads CasADi: only when the folder is given
+
+        cache_dir()
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
-        from models.cache_policy import cache_keep_days
-
-        cache_keep_days()  # a bad setting is refused before any work, not by the first build
+        check_cache_settings()
         with _sigterm_as_interrupt():
             return int(args.func(args) or 0)
     except UserError as exc:

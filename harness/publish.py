@@ -143,6 +143,11 @@ def mark_folder(folder: Path, kind: str) -> None:
                                                f"salient-seat {kind}"}) + "\n").encode())
 
 
+def _a(kind: str) -> str:
+    """``kind`` with its indefinite article: "a report", "an accept"."""
+    return f"{'an' if kind[:1] in 'aeiou' else 'a'} {kind}"
+
+
 def _refuse(path: Path, option: str, why: str) -> DestinationError:
     return DestinationError(f"{option} {path}: {why}; refusing to replace it (nothing was"
                             f" changed; choose another {option})")
@@ -161,10 +166,10 @@ def check_owned_folder(path: str | Path, option: str, kind: str, entries: frozen
     if path.is_symlink():
         raise _refuse(path, option, f"is a symbolic link (to {os.readlink(path)})")
     if path.exists() and not path.is_dir():
-        raise _refuse(path, option, f"is a file, not a {kind} folder")
+        raise _refuse(path, option, f"is a file, not {_a(kind)} folder")
     if path.is_dir() and any(path.iterdir()):
         if marker_kind(path) != kind and not (written_before and written_before(path)):
-            raise _refuse(path, option, f"folder exists and is not a {kind} folder"
+            raise _refuse(path, option, f"folder exists and is not {_a(kind)} folder"
                           f" (no {MARKER} written by salient-seat {kind})")
         foreign = sorted(p.name for p in path.iterdir() if p.name not in entries | {MARKER})
         if foreign:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -31,7 +32,6 @@ from harness.errors import RunDirectoryError
 from harness.publish import check_creatable, publish_folder
 from harness.signals import SignalFileError, finite_values, uniform_period
 from models.machine import (
-    DEFAULT_MACHINE,
     MACHINES_DIR,
     Machine,
     load_machine,
@@ -156,14 +156,46 @@ def write_run(run: Run, out_dir: str | Path) -> Path:
 
 
 def _read_json(path: Path) -> dict[str, Any]:
-    if not path.exists():
-        return {}
     try:
         meta = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise RunDirectoryError(f"{path}: not valid JSON: {exc}") from exc
     if not isinstance(meta, dict):
         raise RunDirectoryError(f"{path}: expected a JSON object, got {type(meta).__name__}")
+    return meta
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _is_strings(value: Any) -> bool:
+    return isinstance(value, list) and all(isinstance(v, str) for v in value)
+
+
+#: The fields of ``run.json`` the reader uses: what each must be, and the test of it.
+META_FIELDS: dict[str, tuple[str, Callable[[Any], bool]]] = {
+    "dt": ("a positive number of seconds",
+           lambda v: _is_number(v) and math.isfinite(v) and v > 0),
+    "n": ("a whole number of links of at least 1",
+          lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 1),
+    "machine": ("the machine file's path (a string)", lambda v: isinstance(v, str) and v != ""),
+    "scenario": ("a string", lambda v: isinstance(v, str)),
+    "scenario_file": ("a path (a string)", lambda v: isinstance(v, str)),
+    "design": ("a string", lambda v: isinstance(v, str)),
+    "log": ("a path (a string)", lambda v: isinstance(v, str)),
+    "log_notes": ("a list of strings", _is_strings),
+    "plant_notes": ("a list of strings", _is_strings),
+}
+
+
+def checked_meta(meta: dict[str, Any], source: Path) -> dict[str, Any]:
+    """``meta`` (a ``run.json``) with every field of :data:`META_FIELDS` it has checked; a
+    :class:`RunDirectoryError` naming ``source``, the field and what was expected otherwise."""
+    for key, (expected, valid) in META_FIELDS.items():
+        if key in meta and not valid(meta[key]):
+            raise RunDirectoryError(f"{source}: field '{key}': expected {expected}, got"
+                                    f" {meta[key]!r}")
     return meta
 
 
@@ -183,10 +215,8 @@ def _machine(meta: dict[str, Any], directory: Path, source: Path) -> Machine:
         return replace(machine, source=str(meta.get("machine") or where))
     value = meta.get("machine")
     if value is None:
-        return load_machine(DEFAULT_MACHINE)
-    if not isinstance(value, str):
-        raise RunDirectoryError(f"{source}: field 'machine': expected a path string, got"
-                                f" {value!r}")
+        raise RunDirectoryError(f"{source}: missing field 'machine' (expected the path of the"
+                                " machine file the run ran on)")
     path = Path(value)
     for candidate in (path, directory / path, MACHINES_DIR / path.name):
         if candidate.exists():
@@ -195,8 +225,9 @@ def _machine(meta: dict[str, Any], directory: Path, source: Path) -> Machine:
 
 
 def read_events(path: Path) -> pd.DataFrame:
-    """``events.csv`` as a table ``kind, t_start, t_end`` (empty when absent or empty)."""
-    if not path.exists() or path.stat().st_size == 0:
+    """``events.csv`` as a table ``kind, t_start, t_end`` (no rows when the file is empty; a
+    run without events writes its header alone)."""
+    if path.stat().st_size == 0:
         return empty_events()
     try:
         frame = pd.read_csv(path)
@@ -223,10 +254,12 @@ def read_run(directory: str | Path) -> Run:
     directory = Path(directory)
     if not directory.is_dir():
         raise RunDirectoryError(f"{directory}: not a run directory")
+    missing = [name for name in (SIGNALS, EVENTS, META) if not (directory / name).is_file()]
+    if missing:
+        raise RunDirectoryError(f"{directory}: no {' and no '.join(missing)} in this folder (a"
+                                f" run directory holds {SIGNALS}, {EVENTS} and {META}, as"
+                                " salient-seat run writes it)")
     path = directory / SIGNALS
-    if not path.exists():
-        raise RunDirectoryError(f"{path}: no signal file (a run directory holds {SIGNALS},"
-                                f" {EVENTS} and {META})")
     try:
         signals = pd.read_parquet(path)
     except (ValueError, OSError) as exc:
@@ -239,12 +272,12 @@ def read_run(directory: str | Path) -> Run:
     except SignalFileError as exc:
         raise RunDirectoryError(str(exc)) from exc
     meta_path = directory / META
-    meta = _read_json(meta_path)
-    if "dt" in meta and not math.isclose(float(meta["dt"]), dt, rel_tol=1e-6):
+    meta = checked_meta(_read_json(meta_path), meta_path)
+    if "dt" in meta and not math.isclose(meta["dt"], dt, rel_tol=1e-6):
         raise RunDirectoryError(
             f"{meta_path}: field 'dt': {meta['dt']} s, but {path} is sampled every {dt:g} s")
     machine = _machine(meta, directory, meta_path)
-    if "n" in meta and int(meta["n"]) != machine.n:
+    if "n" in meta and meta["n"] != machine.n:
         raise RunDirectoryError(
             f"{meta_path}: field 'n': {meta['n']}, but the machine has {machine.n} links")
     if len(t) < MIN_SAMPLES:

@@ -303,6 +303,9 @@ def scenario_path(name_or_path: str | Path) -> Path:
     path = Path(name_or_path)
     if path.is_file():
         return path
+    if path.is_dir():
+        raise ScenarioError(f"{name_or_path}: is a folder, not a scenario file (expected a"
+                            " scenario's .toml file or the name of one in scenarios/)")
     for candidate in (SCENARIOS_DIR / f"{name_or_path}.toml", SCENARIOS_DIR / str(name_or_path)):
         if candidate.is_file():
             return candidate

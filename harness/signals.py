@@ -45,6 +45,9 @@ def table_format(path: Path) -> str:
 def read_signals(path: str | Path) -> pd.DataFrame:
     """Read a signal table (CSV or Parquet, chosen by the file's suffix)."""
     path = Path(path)
+    if path.is_dir():
+        raise SignalFileError(f"{path}: is a folder, not a signal file (expected a"
+                              f" {' or '.join(SUFFIXES)} file)")
     suffix = table_format(path)
     if not path.exists():
         raise SignalFileError(f"{path}: no such signal file")

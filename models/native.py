@@ -33,15 +33,22 @@ import casadi as ca
 import numpy as np
 
 from models.cache_policy import cache_keep_days
+from models.errors import UserError
 
 #: Samples per call of the generated batch function.
 CHUNK = 256
 
 
 def cache_dir() -> Path:
-    """Where compiled libraries live: ``$SALIENT_SEAT_CACHE`` or the user's cache folder."""
+    """Where compiled libraries live: ``$SALIENT_SEAT_CACHE`` (a folder, or a place one can be
+    made) or the user's cache folder."""
     root = os.environ.get("SALIENT_SEAT_CACHE")
     if root:
+        taken = next((p for p in (Path(root), *Path(root).parents)
+                      if p.exists() and not p.is_dir()), None)
+        if taken is not None:
+            raise UserError(f"SALIENT_SEAT_CACHE={root}: {taken} is a file; expected a folder"
+                            " (an existing one or a new name) for the build cache")
         return Path(root)
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "salient-seat"

@@ -32,10 +32,44 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="online conditioning edges (Hz) of every run (default"
                    f" {BENCH_PASS_HZ:g}:{BENCH_STOP_HZ:g})")
     p.add_argument("--junit", type=Path, help="write JUnit XML here")
-    p.add_argument("--workers", type=positive_int, default=None, help="local processes")
+    p.add_argument("--workers", type=positive_int, default=None,
+                   help="local processes (default: cores)")
     p.add_argument("--out", type=Path, default=Path("reports/accept"),
-                   help="folder for the cases (finished ones are reused)")
+                   help="folder for the cases (default %(default)s; finished ones are reused):"
+                   " a new or empty folder or one accept wrote, never a folder of anything"
+                   " else")
     p.set_defaults(func=run)
+
+
+#: The folder of its cases, what ``accept`` writes into its ``--out`` (besides its mark).
+CASES = "cases"
+
+
+def _unmarked_accept_folder(folder: Path) -> bool:
+    """True for a folder accept wrote before it marked its folders: its cases, nothing else."""
+    from harness.studies.bench import is_bench_directory
+
+    return is_bench_directory(folder) and [p.name for p in folder.iterdir()] == [CASES]
+
+
+def accept_entries(out: Path, junit: Path | None = None) -> frozenset[str]:
+    """What an accept folder may hold: its cases, the comparison report ``salient-seat report``
+    writes beside them, and the ``--junit`` file when it is written there."""
+    from harness.report.bench_report import is_bench_report_entry
+
+    report = [p.name for p in out.iterdir() if is_bench_report_entry(p)] if out.is_dir() else []
+    mine = [junit.name] if junit and junit.absolute().parent == out.absolute() else []
+    return frozenset({CASES, *report, *mine})
+
+
+def check_destination(out: Path, junit: Path | None = None) -> Path:
+    """``out`` as accept's ``--out``, before any case runs: a new or empty folder or one accept
+    wrote (:func:`harness.publish.check_owned_folder`), never a run directory, a benchmark's
+    folder or a folder of the user's own files."""
+    from harness.publish import check_owned_folder
+
+    return check_owned_folder(out, "--out", "accept", accept_entries(out, junit),
+                              _unmarked_accept_folder)
 
 
 def _conditioning(text: str | None) -> tuple[float, float]:
@@ -51,11 +85,11 @@ def _conditioning(text: str | None) -> tuple[float, float]:
 
 def run(args: argparse.Namespace) -> int:
     from harness.errors import AcceptanceError
-    from harness.publish import check_file_destination, check_folder_destination, write_atomic
+    from harness.publish import check_file_destination, write_atomic
     from harness.scenario import scenario_names
     from harness.studies.acceptance import acceptance_limits, junit_xml, run_acceptance
 
-    check_folder_destination(args.out, "--out")
+    check_destination(args.out, args.junit)
     if args.junit:
         check_file_destination(args.junit, "--junit")
     conditioning = _conditioning(args.conditioning)

@@ -28,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--machine", type=Path, default=None,
                    help="machine file (TOML; default: the shipped SK135SR-5)")
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="folder for the .fmu files")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT,
+                   help="folder for the .fmu files (default: dist in the current folder)")
     p.add_argument("--unit", action="append", choices=sorted(UNITS),
                    help="unit to build (repeatable; default: all)")
     p.add_argument("--fmi-version", type=int, action="append", dest="fmi_versions",

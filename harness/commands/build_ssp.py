@@ -35,7 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="designs file (default: the shipped scenarios/designs.toml)")
     p.add_argument("--design", default=DEFAULT_DESIGN,
                    help="design bound to SalientSeat (default %(default)s)")
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="folder for the archive")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT,
+                   help="folder for the archive (default: dist in the current folder)")
     p.set_defaults(func=run)
 
 

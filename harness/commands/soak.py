@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 
 from harness.commands import positive_int
+from models.sampling import STEP_SIZE
 
 #: The outputs must equal the compiled step in process exactly (the same generated C) ...
 #: and the Python (CasADi) reference to this normalised difference.
@@ -22,6 +24,8 @@ RSS_SLACK_KB = 256
 #: The last chunk's time per step may exceed the first chunk's by this factor (a slowdown
 #: would mean state growing or turning subnormal; the machine's load makes a few % noise).
 TIME_RATIO_LIMIT = 1.25
+#: The most steps the C master counts (a C ``long``).
+MAX_STEPS = 2**63 - 1
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -37,13 +41,55 @@ def register(sub: argparse._SubParsersAction) -> None:
         f" last chunk's time per step is at most {TIME_RATIO_LIMIT:g}× the first's, and no"
         " state is subnormal.",
     )
-    p.add_argument("--hours", type=float, default=10.0, help="simulated hours (default 10)")
+    p.add_argument("--hours", type=float, default=10.0,
+                   help="simulated hours (default 10; enough for one --every interval and"
+                   " two --chunk)")
     p.add_argument("--every", type=positive_int, default=6000,
-                   help="steps between output checkpoints (default 6000 = 30 s)")
+                   help="steps of 5 ms between output checkpoints (default 6000 = 30 s)")
     p.add_argument("--chunk", type=positive_int, default=240_000,
-                   help="steps per timed chunk (default 240000 = 20 min)")
+                   help="steps of 5 ms per timed chunk, whose memory and time per step are"
+                   " reported (default 240000 = 20 min)")
     p.add_argument("--json", type=Path, help="also write the figures to this file (JSON)")
     p.set_defaults(func=run)
+
+
+def _seconds(steps: int) -> str:
+    return f"{steps * STEP_SIZE:g} s"
+
+
+def _hours_at_least(steps: int) -> str:
+    """The hours of ``steps`` rounded up to four significant digits (so as many give them)."""
+    hours = steps * STEP_SIZE / 3600.0
+    scale = 10.0 ** (3 - math.floor(math.log10(hours)))
+    return f"{math.ceil(hours * scale) / scale:g}"
+
+
+def soak_steps(hours: float, every: int, chunk: int) -> int:
+    """The internal steps of a soak of ``hours``, or an :class:`~harness.errors.OptionError`
+    naming the option: ``hours`` a finite number the C master can count the steps of, long
+    enough for one output checkpoint (``every`` steps) and two timed chunks (``chunk`` steps:
+    the verdict compares the first chunk's memory and time per step with the last's)."""
+    from harness.errors import OptionError
+
+    if not (math.isfinite(hours) and hours > 0):
+        raise OptionError(f"--hours {hours:g}: expected a positive, finite number of hours")
+    if hours * 3600.0 / STEP_SIZE > MAX_STEPS:
+        most = MAX_STEPS * STEP_SIZE / 3600.0
+        raise OptionError(f"--hours {hours:g}: expected at most {most:.3g} hours ({MAX_STEPS}"
+                          " steps, the most the C master counts)")
+    steps = round(hours * 3600.0 / STEP_SIZE)
+    span = f"--hours {hours:g} ({_seconds(steps)}, {steps} steps)"
+    if steps < every:
+        raise OptionError(f"{span}: shorter than one output checkpoint interval (--every"
+                          f" {every} steps = {_seconds(every)}); expected --hours of at least"
+                          f" {_hours_at_least(every)}, or a smaller --every")
+    if steps < 2 * chunk:
+        raise OptionError(f"{span}: shorter than two timed chunks (--chunk {chunk} steps ="
+                          f" {_seconds(chunk)}), and the verdict compares the first chunk with"
+                          f" the last; expected --hours of at least"
+                          f" {_hours_at_least(2 * chunk)}, or --chunk of at most"
+                          f" {steps // 2}")
+    return steps
 
 
 def verdict(figures: dict) -> list[str]:
@@ -98,20 +144,17 @@ def run(args: argparse.Namespace) -> int:
 
     from fmpy import extract
 
-    from harness.errors import OptionError
     from harness.publish import check_file_destination, write_atomic
     from harness.studies.soak import FmuBinary, compile_tool, soak
     from models.fmu.build import ensure_fmu
     from models.fmu.registry import unit_model
     from models.machine import load_machine
 
-    if not (args.hours > 0 and args.every >= 1 and args.chunk >= 1):
-        raise OptionError("--hours, --every and --chunk must be positive")
     if args.json:
         check_file_destination(args.json, "--json")
+    steps = soak_steps(args.hours, args.every, args.chunk)
     model = unit_model("SalientSeat", load_machine())
     fmu = ensure_fmu(model)
-    steps = round(args.hours * 3600.0 / model.step_size)
     with tempfile.TemporaryDirectory(prefix="salient-seat-soak-") as work:
         unzipped = Path(extract(str(fmu), unzipdir=str(Path(work) / "unzipped")))
         driver = compile_tool("soak_driver", Path(work) / "soak_driver")

@@ -31,6 +31,7 @@ import pandas as pd
 
 from harness.designs import DEFAULT_DESIGNS, load_designs
 from harness.errors import AcceptanceError
+from harness.publish import mark_folder
 from harness.scenario import load_scenario, scenario_path
 from harness.studies.bench import (
     DEFAULT_CONDITIONING,
@@ -220,11 +221,13 @@ def run_acceptance(scenarios: list[str], out_dir: str | Path,
                    workers: int | None = None,
                    conditioning: tuple[float, float] = DEFAULT_CONDITIONING,
                    allow_no_limits: bool = False) -> Acceptance:
-    """Check the configuration, run every case the limits need, and judge each limit."""
+    """Check the configuration, run every case the limits need into ``out_dir/cases`` (the
+    folder marked as accept's, :func:`harness.publish.mark_folder`), and judge each limit."""
     checked = checked_limits(scenarios, designs_file, allow_no_limits)
     limits = [v.limit for v in checked.verdicts]
     if not limits:
         return checked
+    mark_folder(Path(out_dir), "accept")
     table = run_sweep(acceptance_cases(limits, conditioning), out_dir, designs_file, workers)
     return Acceptance(evaluate(limits, table), checked.without_limits)
 

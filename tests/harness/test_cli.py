@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from harness import cli
+from models.errors import UserError
 
 ROOT = Path(__file__).resolve().parents[2]
 #: Modules that cost most of a second to import; only the commands that use them may.
@@ -105,3 +106,26 @@ def test_counts_must_be_positive_integers(tmp_path, capsys, arguments):
     assert err == (f"salient-seat {arguments[0]}: error: argument {option}: expected a"
                    f" positive integer, got '{value}'"), err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("under", ["", "sub"])
+def test_a_build_cache_that_is_a_file_is_one_line_before_any_work(tmp_path, monkeypatch,
+                                                                  capsys, under):
+    """``$SALIENT_SEAT_CACHE`` naming a file (or a place under one): refused by the command
+    line before any command runs, so no benchmark case fails of it one by one."""
+    import harness.studies.bench as bench
+    from models.native import cache_dir
+
+    (tmp_path / "afile").write_text("mine")
+    setting = tmp_path / "afile" / under if under else tmp_path / "afile"
+    monkeypatch.setenv("SALIENT_SEAT_CACHE", str(setting))
+    monkeypatch.setattr(bench, "run_sweep", lambda *a, **k: pytest.fail("a case ran"))
+    expected = (f"SALIENT_SEAT_CACHE={setting}: {tmp_path / 'afile'} is a file; expected a"
+                " folder (an existing one or a new name) for the build cache")
+    with pytest.raises(UserError) as info:
+        cache_dir()
+    assert str(info.value) == expected
+    out = tmp_path / "bench"
+    assert cli.main(["bench", "bucket_impact", "--out", str(out)]) == 2
+    assert capsys.readouterr().err == f"salient-seat bench: error: {expected}\n"
+    assert not out.exists() and (tmp_path / "afile").read_text() == "mine"

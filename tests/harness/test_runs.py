@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from harness.cli import main
 from harness.errors import DestinationError, RunDirectoryError
 from harness.runs import Run, check_destination, read_run, write_run
 from models.errors import UserError
@@ -153,3 +154,60 @@ def test_a_bad_recorded_machine_is_named_as_run_json_s_field(tmp_path, recorded,
     with pytest.raises(UserError) as info:
         read_run(run_dir)
     assert str(info.value).startswith(str(meta_path)) and expected in str(info.value)
+
+
+@pytest.mark.parametrize("missing", [("run.json",), ("events.csv",),
+                                     ("events.csv", "run.json")])
+def test_a_run_directory_without_its_files_is_refused_naming_them(tmp_path, capsys, missing):
+    """Every run directory a command writes holds all three files (a log replay's events.csv
+    is its header alone), so a folder without one is not scored on a guessed machine or as a
+    run without events: one line naming the folder and the missing files, nothing written."""
+    run_dir = write_synthetic_run(tmp_path / "run")
+    for name in missing:
+        (run_dir / name).unlink()
+    before = tree(tmp_path)
+    expected = (f"{run_dir}: no {' and no '.join(missing)} in this folder (a run directory holds"
+                " signals.parquet, events.csv and run.json, as salient-seat run writes it)")
+    with pytest.raises(RunDirectoryError) as info:
+        read_run(run_dir)
+    assert str(info.value) == expected
+    assert main(["report", str(run_dir)]) == 2
+    assert capsys.readouterr().err == f"salient-seat report: error: {expected}\n"
+    assert tree(tmp_path) == before
+
+
+def test_a_run_json_without_a_machine_is_refused_not_run_on_the_default(tmp_path):
+    run_dir = write_synthetic_run(tmp_path / "run")
+    meta_path = run_dir / "run.json"
+    meta = json.loads(meta_path.read_text())
+    del meta["machine"]
+    meta_path.write_text(json.dumps(meta))
+    with pytest.raises(RunDirectoryError) as info:
+        read_run(run_dir)
+    assert str(info.value) == (f"{meta_path}: missing field 'machine' (expected the path of the"
+                               " machine file the run ran on)")
+
+
+@pytest.mark.parametrize(("field", "value", "expected"), [
+    ("dt", "x", "a positive number of seconds"),
+    ("dt", -0.005, "a positive number of seconds"),
+    ("dt", True, "a positive number of seconds"),
+    ("n", 4.5, "a whole number of links of at least 1"),
+    ("n", "4", "a whole number of links of at least 1"),
+    ("n", 0, "a whole number of links of at least 1"),
+    ("machine", 3, "the machine file's path (a string)"),
+    ("design", ["paper"], "a string"),
+    ("plant_notes", 3, "a list of strings"),
+    ("log_notes", "bridged a gap", "a list of strings"),
+])
+def test_a_wrongly_typed_run_json_field_is_named(tmp_path, capsys, field, value, expected):
+    run_dir = write_synthetic_run(tmp_path / "run")
+    meta_path = run_dir / "run.json"
+    meta_path.write_text(json.dumps(json.loads(meta_path.read_text()) | {field: value}))
+    message = f"{meta_path}: field '{field}': expected {expected}, got {value!r}"
+    with pytest.raises(RunDirectoryError) as info:
+        read_run(run_dir)
+    assert str(info.value) == message
+    assert main(["report", str(run_dir)]) == 2
+    assert capsys.readouterr().err == f"salient-seat report: error: {message}\n"
+    assert not (run_dir / "report").exists()

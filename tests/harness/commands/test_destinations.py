@@ -17,6 +17,9 @@ from harness.cli import main
 from tests.helpers.files import tree
 from tests.helpers.synthetic_run import write_run
 
+#: The acceptance runs themselves, which ``place`` replaces by a failure.
+RUN_ACCEPTANCE = acceptance.run_acceptance
+
 
 def _never(*_args, **_kwargs):
     pytest.fail("the command started its work before refusing its destination")
@@ -149,3 +152,70 @@ def test_a_benchmark_s_report_elsewhere_has_its_case_figures(soil_benchmark, tmp
     assert main(["report", str(bench_dir), "--out", str(again)]) == 2
     assert "holds report.md, which a benchmark's report does not write" in capsys.readouterr().err
     assert [p.name for p in again.iterdir()] == ["report.md"]
+
+
+@pytest.mark.parametrize("folder", ["run", "mine"])
+def test_accept_refuses_a_run_directory_or_a_folder_of_the_user_s_files(place, capsys, folder):
+    """``accept --out`` writes its cases into its folder: a run directory or a folder of the
+    user's own files is refused by name before any case runs, and left as it was."""
+    (place / "mine").mkdir()
+    (place / "mine" / "notes.txt").write_text("mine")
+    before = tree(place)
+    assert main(["accept", "bucket_impact", "--out", folder]) == 2
+    assert capsys.readouterr().err == (
+        f"salient-seat accept: error: --out {folder}: folder exists and is not an accept folder"
+        " (no .salient-seat written by salient-seat accept); refusing to replace it (nothing"
+        " was changed; choose another --out)\n")
+    assert tree(place) == before
+
+
+@pytest.fixture
+def cases_written(monkeypatch):
+    """The acceptance cases replaced by one case record written into the folder (no case
+    found for the limits: each fails, exit 1), so a test sees what accept does to its folder."""
+    import pandas as pd
+
+    def sweep(cases, out_dir, *_args, **_kwargs):
+        (Path(out_dir) / "cases").mkdir(parents=True, exist_ok=True)
+        (Path(out_dir) / "cases" / "case.json").write_text('{"status": "failed"}')
+        return pd.DataFrame(columns=["scenario", "design", "status", "error"])
+
+    monkeypatch.setattr(acceptance, "run_acceptance", RUN_ACCEPTANCE)
+    monkeypatch.setattr(acceptance, "run_sweep", sweep)
+
+
+def test_accept_writes_again_into_the_folder_it_wrote_and_nothing_else(place, capsys,
+                                                                        cases_written):
+    from harness.publish import marker_kind
+
+    acc = place / "acc"
+    assert main(["accept", "bucket_impact", "--out", "acc", "--junit", "acc/j.xml"]) == 1
+    assert marker_kind(acc) == "accept"
+    (acc / "bench.md").write_text("# the report salient-seat report wrote here")
+    assert main(["accept", "bucket_impact", "--out", "acc", "--junit", "acc/j.xml"]) == 1
+    capsys.readouterr()
+    (acc / "notes.txt").write_text("mine")
+    before = tree(place)
+    assert main(["accept", "bucket_impact", "--out", "acc"]) == 2
+    assert capsys.readouterr().err == (
+        "salient-seat accept: error: --out acc: accept folder also holds j.xml, notes.txt,"
+        " which salient-seat accept did not write; refusing to replace it (nothing was changed;"
+        " choose another --out)\n")
+    assert tree(place) == before
+
+
+def test_accept_takes_a_folder_it_wrote_before_it_marked_its_folders(place, cases_written):
+    """An unmarked folder holding only ``cases/`` is what accept wrote before; a benchmark's
+    folder (its cases beside its report) is not accept's."""
+    from harness.publish import marker_kind
+
+    (place / "old" / "cases").mkdir(parents=True)
+    (place / "old" / "cases" / "k.json").write_text('{"status": "ok"}')
+    assert main(["accept", "bucket_impact", "--out", "old"]) == 1
+    assert marker_kind(place / "old") == "accept"
+    (place / "bench" / "cases").mkdir(parents=True)
+    (place / "bench" / "cases" / "k.json").write_text('{"status": "ok"}')
+    (place / "bench" / "bench.md").write_text("# a benchmark")
+    before = tree(place)
+    assert main(["accept", "bucket_impact", "--out", "bench"]) == 2
+    assert tree(place) == before

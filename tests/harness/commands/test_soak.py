@@ -10,7 +10,7 @@ import tempfile
 import pytest
 
 from harness.cli import main
-from harness.commands.soak import RSS_SLACK_KB, TIME_RATIO_LIMIT, summary, verdict
+from harness.commands.soak import RSS_SLACK_KB, TIME_RATIO_LIMIT, soak_steps, summary, verdict
 
 
 @pytest.fixture(scope="module")
@@ -60,3 +60,39 @@ def test_each_exceeded_limit_fails_the_soak(figures, change, expected):
         changed["rss_kb_end"] = figures["rss_kb_first_chunk"] + RSS_SLACK_KB + 1
     assert any(expected in reason for reason in verdict(changed)), verdict(changed)
     assert summary(changed)[-1].startswith("soak: FAIL: ")
+
+
+@pytest.mark.parametrize(("options", "expected"), [
+    (["--hours", "inf"], "--hours inf: expected a positive, finite number of hours"),
+    (["--hours", "nan"], "--hours nan: expected a positive, finite number of hours"),
+    (["--hours", "0"], "--hours 0: expected a positive, finite number of hours"),
+    (["--hours", "1e300"], "--hours 1e+300: expected at most 1.28e+13 hours"
+     " (9223372036854775807 steps, the most the C master counts)"),
+    (["--hours", "0.002"], "--hours 0.002 (7.2 s, 1440 steps): shorter than one output"
+     " checkpoint interval (--every 6000 steps = 30 s); expected --hours of at least 0.008334,"
+     " or a smaller --every"),
+    (["--hours", "1e-9"], "--hours 1e-09 (0 s, 0 steps): shorter than one output checkpoint"
+     " interval (--every 6000 steps = 30 s); expected --hours of at least 0.008334, or a"
+     " smaller --every"),
+    (["--hours", "0.02", "--every", "20000", "--chunk", "3600"], "--hours 0.02 (72 s, 14400"
+     " steps): shorter than one output checkpoint interval (--every 20000 steps = 100 s)"),
+    (["--hours", "0.1"], "--hours 0.1 (360 s, 72000 steps): shorter than two timed chunks"
+     " (--chunk 240000 steps = 1200 s), and the verdict compares the first chunk with the last;"
+     " expected --hours of at least 0.6667, or --chunk of at most 36000"),
+])
+def test_a_soak_too_short_or_not_finite_is_one_line_before_any_work(tmp_path, monkeypatch,
+                                                                    capsys, options, expected):
+    import models.fmu.build as build
+
+    monkeypatch.setattr(build, "ensure_fmu", lambda *a, **k: pytest.fail("the soak started"))
+    figures = tmp_path / "soak.json"
+    assert main(["soak", *options, "--json", str(figures)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"salient-seat soak: error: {expected}"), err
+    assert len(err.splitlines()) == 1 and list(tmp_path.iterdir()) == []
+
+
+def test_a_soak_of_one_interval_and_two_chunks_is_long_enough():
+    assert soak_steps(0.02, 600, 3600) == 14_400
+    assert soak_steps(10.0, 6000, 240_000) == 7_200_000
+    assert soak_steps(0.6667, 6000, 240_000) == 480_024
