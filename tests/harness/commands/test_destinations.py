@@ -14,7 +14,7 @@ import harness.studies.acceptance as acceptance
 import harness.studies.bench as bench
 import models.fmu.build as build
 from harness.cli import main
-from tests.helpers.files import tree
+from tests.helpers.files import assert_refused_in_one_line, tree
 from tests.helpers.synthetic_run import write_run
 
 #: The acceptance runs themselves, which ``place`` replaces by a failure.
@@ -66,12 +66,7 @@ CASES = [
 
 @pytest.mark.parametrize(("arguments", "expected"), CASES, ids=[" ".join(c[0]) for c in CASES])
 def test_a_bad_destination_is_one_line_before_any_work(place, capsys, arguments, expected):
-    before = tree(place)
-    assert main(arguments) == 2
-    err = capsys.readouterr().err
-    assert err.startswith(f"salient-seat {arguments[0]}: error: {expected}"), err
-    assert len(err.splitlines()) == 1, err
-    assert tree(place) == before
+    assert_refused_in_one_line(place, capsys, arguments, expected)
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes in read-only folders")

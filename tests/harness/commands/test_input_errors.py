@@ -7,8 +7,7 @@ from __future__ import annotations
 import pytest
 
 import harness.simulation.direct as direct
-from harness.cli import main
-from tests.helpers.files import tree
+from tests.helpers.files import assert_refused_in_one_line
 
 
 @pytest.fixture
@@ -45,9 +44,4 @@ CASES = [
 
 @pytest.mark.parametrize(("arguments", "expected"), CASES, ids=[" ".join(c[0]) for c in CASES])
 def test_an_input_mistake_is_named_for_what_it_is(place, capsys, arguments, expected):
-    before = tree(place)
-    assert main(arguments) == 2
-    err = capsys.readouterr().err
-    assert err.startswith(f"salient-seat {arguments[0]}: error: {expected}"), err
-    assert len(err.splitlines()) == 1, err
-    assert tree(place) == before
+    assert_refused_in_one_line(place, capsys, arguments, expected)
