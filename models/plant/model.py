@@ -24,8 +24,11 @@ as nothing): the counterfactual twin of models/README.md §6, which the harness 
 every plant run from the same initial state, fed the run's valve commands.
 
 A non-finite input is replaced by the last good one (``status`` 1 on that step), so one NaN
-never reaches the state; a step whose integration leaves the finite range (parameters whose
-dynamics the fixed sub-step cannot resolve) keeps the state it started from (``status`` 2).
+never reaches the state; a step whose end state or any output would leave the finite range
+(parameters whose dynamics the fixed sub-step cannot resolve) keeps the state it started from
+and reports that state's outputs (``status`` 2, :func:`_hold`). Every parameter declares its
+domain (a range; ``seed`` an Integer, the switches Booleans), which the FMU enforces when it is
+set.
 
 Integration: classical RK4 with a fixed internal sub-step ``h = step_size / substeps``
 (default 0.5 ms, ten sub-steps per 5 ms step) with the operator's command held over the step.
@@ -53,7 +56,7 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from models.fmu.step_model import StepModel, Terminal, Variable
+from models.fmu.step_model import StepModel, Terminal, Variable, VarType, parameter
 from models.machine import Machine
 from models.machine_parameters import chain_vector, joint_names, machine_variables
 from models.mechanics.chain import ChainParameters, joint_positions, rotation, tip_position
@@ -64,8 +67,15 @@ from models.plant.hydraulics import (
     relief_flow,
     valve_rate,
 )
-from models.plant.sensors import NOISE_FIELDS, SensorNoise, gaussians, seed_state
-from models.plant.soil import SIGNED_SOIL_FIELDS, SOIL_FIELDS, Soil, tip_soil
+from models.plant.sensors import (
+    INTEGER_NOISE_FIELDS,
+    NOISE_FIELDS,
+    NOISE_RANGES,
+    SensorNoise,
+    gaussians,
+    seed_state,
+)
+from models.plant.soil import SOIL_FIELDS, SOIL_RANGES, Soil, tip_soil
 from models.plant.tracks import linear_moment_for, track_moment
 from models.sampling import STEP_SIZE
 from models.seat_filter import FINITE_LIMIT
@@ -83,11 +93,20 @@ DEFAULT_DUMP_RATE = 12.0
 EQUILIBRIUM_ITERATIONS = 8
 #: ``status``: a non-finite input was replaced by the last good one on this step.
 STATUS_INPUT_HELD = 1
-#: ``status``: the integration left the finite range (parameters whose dynamics the fixed
-#: sub-step cannot resolve, e.g. a valve lag below about 0.2 ms): the state was held.
+#: ``status``: the step's end state or an output would have left the finite range (parameters
+#: whose dynamics the fixed sub-step cannot resolve, e.g. a valve lag below about 0.2 ms): the
+#: state the step started from was held.
 STATUS_STATE_HELD = 2
 #: Signal-table columns of plant outputs whose FMU name is taken by the seat unit's outputs.
 SIGNAL_COLUMNS = {"status": "plant_status"}
+#: Declared ranges (FMU min, max) of the plant's own parameters; those of the machine's are in
+#: :mod:`models.machine_parameters`, the soil's and the sensors' beside their fields.
+#: ``dump_rate``: up to a bucket emptied within milliseconds.
+DUMP_RATE_RANGE = (0.0, 1e3)
+#: ``q_init[j]`` (rad): the declared range of the joint limits ``q_min``, ``q_max``.
+ANGLE_RANGE = (-10.0, 10.0)
+#: ``payload_c`` (m): the declared range of the links' mass centres.
+LENGTH_RANGE = (-100.0, 100.0)
 
 
 def plant_state_layout(n: int) -> VectorLayout:
@@ -128,6 +147,13 @@ def _joint_names(machine: Machine) -> list[str]:
     return [link.name for link in machine.links]
 
 
+def _payload_range(variables: list[Variable]) -> tuple[float, float]:
+    """``payload_init``'s range (kg): up to the largest declared bucket (``bucket_capacity``'s
+    max) full of the densest declared soil (``soil_density``'s max)."""
+    capacity = next(v for v in variables if v.name == "bucket_capacity")
+    return 0.0, capacity.max * SOIL_RANGES["density"][1]
+
+
 def _declare_parameters(machine: Machine) -> _Table:
     n = machine.n
     names = _joint_names(machine)
@@ -135,31 +161,32 @@ def _declare_parameters(machine: Machine) -> _Table:
                                            "bucket")))
 
     def add(name: str, start: float, unit: str | None, description: str,
-            low: float | None = None) -> None:
-        out.append(Variable(name, "parameter", description, unit, start=float(start), min=low))
+            limits: tuple[float, float] | None = None, type_: VarType = "Real") -> None:
+        low, high = limits or (None, None)
+        out.append(parameter(name, description, start, unit, low, high, type_=type_))
 
     add("dump_rate", DEFAULT_DUMP_RATE, "1/(s.rad)",
-        "outflow per kilogram of payload and radian past the dump angle")
+        "outflow per kilogram of payload and radian past the dump angle", DUMP_RATE_RANGE)
     soil = Soil()
     for field, (unit, description) in SOIL_FIELDS.items():
-        add(f"soil_{field}", getattr(soil, field), unit, description,
-            None if field in SIGNED_SOIL_FIELDS else 0.0)
-    add("soil_on", 1.0, "1", "1: the soil acts; 0: no contact, no cutting, no filling, no"
-        " payload (the counterfactual twin)")
+        add(f"soil_{field}", getattr(soil, field), unit, description, SOIL_RANGES[field])
+    add("soil_on", 1.0, None, "1: the soil acts; 0: no contact, no cutting, no filling, no"
+        " payload (the counterfactual twin)", type_="Boolean")
     noise = SensorNoise()
     for field, (name, unit, description) in NOISE_FIELDS.items():
-        add(name, getattr(noise, field), unit, description)
+        add(name, getattr(noise, field), unit, description, NOISE_RANGES[field],
+            "Integer" if field in INTEGER_NOISE_FIELDS else "Real")
     out += machine_variables(machine, ("inclinometer",))
     for j in range(1, n):
         add(f"q_init[{j + 1}]", machine.base.q_nominal[j], "rad",
-            f"{names[j]}: initial joint angle (the plant starts at rest there)")
-    add("payload_init", 0.0, "kg", "initial payload in the bucket")
-    add("payload_on_link", 1.0, "1",
+            f"{names[j]}: initial joint angle (the plant starts at rest there)", ANGLE_RANGE)
+    add("payload_init", 0.0, "kg", "initial payload in the bucket", _payload_range(out))
+    add("payload_on_link", 1.0, None,
         "1: the payload's mass rides on the bucket link (weight and inertia through the"
-        " chain); 0: its weight acts on the tip")
+        " chain); 0: its weight acts on the tip", type_="Boolean")
     for axis in (0, 1):
         add(f"payload_c[{axis + 1}]", machine.links[-1].c[axis], "m",
-            f"payload's mass centre in the bucket frame, component {axis + 1}")
+            f"payload's mass centre in the bucket frame, component {axis + 1}", LENGTH_RANGE)
     return _Table(out)
 
 
@@ -360,8 +387,9 @@ def _output_variables(machine: Machine) -> tuple[Variable, ...]:
                  " kg/s)", type="Boolean"),
         Variable("status", "output", f"0 ok; bits: {STATUS_INPUT_HELD} a non-finite input was"
                  f" replaced by the last good one on this step, {STATUS_STATE_HELD} the"
-                 " integration left the finite range (parameters whose dynamics the fixed"
-                 " sub-step cannot resolve) and the state was held", type="Integer"),
+                 " step's state or outputs would have left the finite range (parameters whose"
+                 " dynamics the fixed sub-step cannot resolve) and the state it started from"
+                 " was held", type="Integer"),
     ]
     return tuple(out)
 
@@ -457,16 +485,56 @@ def _all(flags: list[ca.SX]) -> ca.SX:
     return flag
 
 
+def _bounded_or(v: ca.SX, fallback: ca.SX) -> ca.SX:
+    """``v`` with each entry that is not within ``FINITE_LIMIT`` replaced by ``fallback``'s."""
+    bounded = _bounded(v)
+    return ca.vertcat(*[ca.if_else(bounded[i], v[i], fallback[i]) for i in range(v.numel())])
+
+
 def _held_input(u: ca.SX, held: ca.SX) -> tuple[ca.SX, ca.SX]:
     """The input with each non-finite entry replaced by the last good one, and the status."""
-    finite = _bounded(u)
-    good = ca.vertcat(*[ca.if_else(finite[i], u[i], held[i]) for i in range(u.numel())])
-    return good, ca.if_else(_all(finite), 0.0, float(STATUS_INPUT_HELD))
+    return _bounded_or(u, held), ca.if_else(_all(_bounded(u)), 0.0, float(STATUS_INPUT_HELD))
+
+
+def _in_range(f: PlantFunctions) -> ca.Function:
+    """``in_range(z, y, lag)``: 1 when every entry of the step's end (state, outputs, force
+    lag) is within ``FINITE_LIMIT``."""
+    n_z = integrated_size(plant_state_layout(f.machine.n))
+    parts = [ca.SX.sym(name, size) for name, size in
+             (("z", n_z), ("y", len(output_names(f.machine.n))), ("lag", 2))]
+    return ca.Function("plant_in_range", parts, [_all(_bounded(ca.vertcat(*parts)))])
+
+
+def _hold(f: PlantFunctions, outputs: ca.Function) -> ca.Function:
+    """``hold(in_range, z, y, lag_next, start, lag, r, status, p) -> (z, y, lag_next)``: the
+    step's end when it is ``in_range``, else the state the step started from, its outputs
+    (``status`` bit 2) and its force lag; only the branch taken is evaluated.
+
+    The held outputs are within the range whenever the start was a step's end (checked then);
+    an entry that is not (a start never checked: the initial state, or a restored one, of
+    parameters whose dynamics the fixed sub-step cannot resolve) reads 0 for an output and the
+    start's for the lag."""
+    n_z = integrated_size(plant_state_layout(f.machine.n))
+    n_y = len(output_names(f.machine.n))
+    args = [ca.MX.sym(name, size) for name, size in (
+        ("z", n_z), ("y", n_y), ("lag_next", 2), ("start", n_z), ("lag", 2), ("r", 1),
+        ("status", 1), ("p", f.table.p.numel()))]
+    z, y, lag_next, start, lag, r, status, p = args
+    y_held, lag_held, _ = outputs(start, lag, r, status + float(STATUS_STATE_HELD), p)
+    v, fallback = ca.SX.sym("v", n_y + 2), ca.SX.sym("fallback", n_y + 2)
+    bounded_or = ca.Function("plant_bounded_or", [v, fallback], [_bounded_or(v, fallback)])
+    held = bounded_or(ca.vertcat(y_held, lag_held), ca.vertcat(ca.MX.zeros(n_y), lag))
+    return ca.Function.if_else(
+        "plant_hold",
+        ca.Function("plant_keep", args, [z, y, lag_next]),
+        ca.Function("plant_held", args, [start, held[:n_y], held[n_y:]]),
+    )
 
 
 def _step(f: PlantFunctions) -> ca.Function:
     """``step(x, u, p, c) -> (x_next, y)``: the input checked, ``substeps`` RK4 sub-steps, the
-    force estimate's lag, then the outputs."""
+    force estimate's lag, then the outputs; the state held (:func:`_hold`) when the state or
+    any output would leave the finite range."""
     n = f.machine.n
     lay = plant_state_layout(n)
     x = ca.MX.sym("x", lay.size)
@@ -481,13 +549,13 @@ def _step(f: PlantFunctions) -> ca.Function:
     z = start
     for _ in range(f.substeps):
         z = rk4(z, good, p)
-    z_s = ca.SX.sym("z", integrated_size(lay))
-    bounded = ca.Function("plant_bounded", [z_s], [_all(_bounded(z_s))])(z)
-    z = ca.if_else(bounded, z, start)
-    status = status + ca.if_else(bounded, 0.0, float(STATUS_STATE_HELD))
-    y, lag, r_next = _outputs(f)(z, x[lay.slices["force_lag"]], x[lay.index("rng")], status, p)
+    lag, r = x[lay.slices["force_lag"]], x[lay.index("rng")]
+    outputs = _outputs(f)
+    y, lag_next, r_next = outputs(z, lag, r, status, p)
+    z, y, lag_next = _hold(f, outputs)(_in_range(f)(z, y, lag_next), z, y, lag_next, start,
+                                       lag, r, status, p)
     return ca.Function(
-        "plant_step", [x, u, p, c], [ca.vertcat(z, lag, good, r_next), y],
+        "plant_step", [x, u, p, c], [ca.vertcat(z, lag_next, good, r_next), y],
         ["x", "u", "p", "c"], ["x_next", "y"],
     )
 

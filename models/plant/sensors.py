@@ -5,9 +5,9 @@ double in the step's state: ``x' = 48271·x mod (2³¹ − 1)``. Every product s
 ``fmod`` is exact and CasADi's interpreter, the generated C and any libm give the same bits.
 Uniforms ``x / (2³¹ − 1)`` lie in (0, 1) (never 0), Gaussians come from Box–Muller pairs.
 
-A seed is mapped to the first state through a quadratic congruential scramble modulo the prime
-67 108 859 (< 2²⁶, so squares are exact too), so nearby seeds start streams that are not simple
-multiples of each other.
+A seed (an integer 0 … 2³¹ − 2) is mapped to the first state through a quadratic congruential
+scramble modulo the prime 67 108 859 (< 2²⁶, so squares are exact too), so nearby seeds start
+streams that are not simple multiples of each other.
 """
 
 from __future__ import annotations
@@ -46,7 +46,8 @@ class SensorNoise:
     seed: float = 1.0
 
 
-#: Fields of :class:`SensorNoise` with their plant parameter name, unit and description.
+#: Fields of :class:`SensorNoise` with their plant parameter name, unit (None for the
+#: Integer seed) and description.
 NOISE_FIELDS = {
     "encoder": ("sigma_encoder", "rad", "standard deviation of the joint encoders' noise"),
     "inclinometer": ("sigma_inclinometer", "rad", "standard deviation of the base pitch"
@@ -57,8 +58,23 @@ NOISE_FIELDS = {
     "force_bias_y": ("force_bias_y", "N", "constant bias of the bucket force estimate, y"),
     "imu": ("sigma_imu", "rad/s", "standard deviation of the seat IMU pitch rate's noise"),
     "imu_bias": ("imu_bias", "rad/s", "constant bias of the seat IMU pitch rate"),
-    "seed": ("seed", "1", "seed of the sensor noise (an integer 0 … 2³¹ − 2)"),
+    "seed": ("seed", None, "seed of the sensor noise (an integer 0 … 2³¹ − 2)"),
 }
+#: The declared range (FMU min, max) of each field of :class:`SensorNoise`: deviations and biases
+#: a thousand times or more the defaults', a lag up to 10 s (0: none), the seed 0 … 2³¹ − 2.
+NOISE_RANGES = {
+    "encoder": (0.0, 1.0),
+    "inclinometer": (0.0, 1.0),
+    "force": (0.0, 1e7),
+    "force_lag": (0.0, 10.0),
+    "force_bias_x": (-1e7, 1e7),
+    "force_bias_y": (-1e7, 1e7),
+    "imu": (0.0, 10.0),
+    "imu_bias": (-10.0, 10.0),
+    "seed": (0.0, MODULUS - 1.0),
+}
+#: The fields of :class:`SensorNoise` that are integers (FMU type Integer).
+INTEGER_NOISE_FIELDS = frozenset({"seed"})
 
 
 def lcg_next(x: ca.SX) -> ca.SX:
@@ -68,7 +84,7 @@ def lcg_next(x: ca.SX) -> ca.SX:
 
 def seed_state(seed: ca.SX) -> ca.SX:
     """The generator's first state for a seed (quadratic scramble, then a warm-up)."""
-    t = ca.fmod(ca.floor(ca.fabs(seed)), MODULUS - 1.0)
+    t = ca.fmod(ca.floor(ca.fabs(seed)), MODULUS)
     a = ca.fmod(t, SCRAMBLE_PRIME)
     for _ in range(SCRAMBLE_ROUNDS):
         a = ca.fmod(a * a + 12345.0, SCRAMBLE_PRIME)

@@ -75,8 +75,22 @@ SOIL_FIELDS = {
     "ground_y": ("m", "ground height at x = 0"),
     "ground_slope": ("1", "ground slope dy/dx"),
 }
+#: The declared range (FMU min, max) of each field of :class:`Soil`: generous, beyond every soil
+#: class of scenarios/README.md by a hundred or more (the stiffest ground there is 2.4e7 N/m, its
+#: strongest 2.8e6 Pa and 8e5 N/m²), a density beyond any ore's, a ground line within the
+#: chain's ±100 m.
+SOIL_RANGES = {
+    "stiffness": (0.0, 1e10),
+    "bearing": (0.0, 1e9),
+    "hunt_crossley": (0.0, 100.0),
+    "cutting": (0.0, 1e9),
+    "density": (0.0, 1e4),
+    "cut_speed": (0.0, 100.0),
+    "ground_y": (-100.0, 100.0),
+    "ground_slope": (-100.0, 100.0),
+}
 #: The fields that may be negative; every other one is at least 0.
-SIGNED_SOIL_FIELDS = frozenset({"ground_y", "ground_slope"})
+SIGNED_SOIL_FIELDS = frozenset(field for field, (low, _) in SOIL_RANGES.items() if low < 0.0)
 
 
 def contact_depth(depth: ca.SX, width: float = DEPTH_SMOOTHING) -> ca.SX:

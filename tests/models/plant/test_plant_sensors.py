@@ -15,7 +15,13 @@ from harness.simulation.direct import run_plant
 from harness.simulation.events import flag_runs
 from models.conditioning.offline import nine_point_derivative
 from models.machine import load_machine
-from models.plant.model import STATUS_INPUT_HELD, STATUS_STATE_HELD, output_names, plant_model
+from models.plant.model import (
+    STATUS_INPUT_HELD,
+    STATUS_STATE_HELD,
+    output_names,
+    plant_model,
+    plant_state_layout,
+)
 from tests.helpers.fmu_support import build, open_slave, run_slave, start, vrs
 
 MACHINE = load_machine()
@@ -175,3 +181,74 @@ def test_parameters_the_fixed_step_cannot_resolve_hold_the_state_and_say_so():
     states = [COLUMNS[f"true_q{i}"] for i in range(1, MACHINE.n + 1)]
     rows = np.flatnonzero(held[1:]) + 1
     np.testing.assert_array_equal(y[rows][:, states], y[rows - 1][:, states])
+
+
+#: An arm of 3e8 kg (its declared range reaches 1e9 kg): the first step ends in a state within
+#: the finite range whose outputs are not (measured: the second step's integration reaches
+#: q ≈ 1e80 rad and q̇ ≈ 1e180 rad/s, where the mass matrix's solve gives NaN).
+HEAVY_ARM = {"m[3]": 296420508.70899534}
+#: The outputs that are functions of the state and the parameters alone (no noise, no lag).
+TRUTH = [COLUMNS[name] for name in NAMES if name.startswith("true_")]
+
+
+def test_a_step_whose_outputs_would_not_be_finite_holds_the_state_and_says_so():
+    """With the heavy arm and the valves closed, the first step is an ordinary one (status 0);
+    every later one would end where the outputs are not finite, so the plant keeps the state
+    after the first step (status bit 2) and reports that state's outputs: the truth is row 0's,
+    bit for bit, and no output is ever non-finite."""
+    steps = 20
+    y = MODEL.simulate(np.zeros((steps, MACHINE.n - 1)), MODEL.parameter_vector(HEAVY_ARM))
+    assert np.isfinite(y).all()
+    np.testing.assert_array_equal(y[:, COLUMNS["status"]],
+                                  [0] + [STATUS_STATE_HELD] * (steps - 1))
+    np.testing.assert_array_equal(y[1:, TRUTH], np.tile(y[0, TRUTH], (steps - 1, 1)))
+
+
+def test_the_plant_fmu_holds_the_state_when_its_outputs_would_not_be_finite():
+    """The heavy arm through the built ExcavatorPlant.fmu (fmpy, FMI 2.0): every output finite,
+    ``status`` 0 then 2, and every output equal to the Python reference to 1e-12."""
+    _, unzipped = build(MODEL)
+    slave = open_slave(unzipped, "plant-heavy-arm")
+    start(slave, dict(zip(vrs(MODEL, HEAVY_ARM), HEAVY_ARM.values(), strict=True)))
+    u = np.zeros((20, MACHINE.n - 1))
+    try:
+        y = run_slave(slave, MODEL, u)
+    finally:
+        slave.fmu.terminate()
+        slave.fmu.freeInstance()
+    assert np.isfinite(y).all()
+    np.testing.assert_array_equal(y[:, COLUMNS["status"]], [0] + [STATUS_STATE_HELD] * 19)
+    reference = MODEL.simulate(u, MODEL.parameter_vector(HEAVY_ARM))
+    scale = np.maximum(1.0, np.abs(reference).max(axis=0))
+    assert (np.abs(y - reference) <= 1e-12 * scale).all()
+
+
+def test_outputs_that_even_the_held_state_cannot_give_read_zero():
+    """A start state nobody checked that is not finite (a restored state with the boom's angle
+    NaN) is held as it is (status bit 2), with the force lag it started from; the outputs that
+    need the boom's angle (its encoder and truth, the accelerations, the forces and the depth)
+    read 0, and the others are the state's own: the other angles and rates, and each oil
+    column's torque ``τ_r·sat(k·s/τ_r)`` by hand (valves and joints at rest)."""
+    layout = plant_state_layout(MACHINE.n)
+    p = MODEL.default_parameters()
+    x0, c = MODEL.init(p)
+    x = np.asarray(x0).ravel()
+    x[layout.slices["q"].start + 1] = np.nan
+    x_next, y = (np.asarray(v).ravel() for v in MODEL.step(x, np.zeros(MACHINE.n - 1), p, c))
+    np.testing.assert_array_equal(x_next[: layout.slices["held"].start],
+                                  x[: layout.slices["held"].start])
+    assert np.isfinite(y).all()
+    assert y[COLUMNS["status"]] == STATUS_STATE_HELD
+    zero = ["q2", "true_q2", "F_x", "F_y", "true_F_x", "true_F_y", "true_depth"]
+    zero += [f"true_ddq{k}" for k in range(1, MACHINE.n + 1)]
+    np.testing.assert_array_equal(y[[COLUMNS[name] for name in zero]], 0.0)
+    q, dq = x[layout.slices["q"]], x[layout.slices["dq"]]
+    for k in (1, 3, 4):
+        assert y[COLUMNS[f"true_q{k}"]] == q[k - 1]
+    np.testing.assert_array_equal(y[[COLUMNS[f"true_dq{k}"] for k in range(1, 5)]], dq)
+    hydraulics = MACHINE.hydraulics
+    for j in range(2, MACHINE.n + 1):
+        k, relief = hydraulics.stiffness[j - 2], hydraulics.relief_torque[j - 2]
+        ratio = k * x[layout.slices["s"]][j - 2] / relief
+        torque = relief * ratio / (1.0 + ratio**8) ** 0.125
+        assert y[COLUMNS[f"true_tau{j}"]] == pytest.approx(torque, rel=1e-12)
