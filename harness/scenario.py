@@ -30,8 +30,8 @@ from typing import Any
 from harness.errors import ScenarioError
 from models.errors import UserError
 from models.machine import MACHINES_DIR, Machine, MachineFileError, load_machine
-from models.plant.sensors import NOISE_FIELDS, SensorNoise
-from models.plant.soil import SIGNED_SOIL_FIELDS, SOIL_FIELDS, Soil
+from models.plant.sensors import NOISE_FIELDS, NOISE_RANGES, SensorNoise
+from models.plant.soil import SIGNED_SOIL_FIELDS, SOIL_FIELDS, SOIL_RANGES, Soil
 from models.toml_checker import FieldChecker, read_toml, recorded_toml
 
 SCENARIOS_DIR = Path(__file__).resolve().parent.parent / "scenarios"
@@ -55,6 +55,8 @@ _START_KEYS = {"q", "q_deg", "payload"}
 _REPEAT_KEYS = {"period", "count"}
 _MOVE_KEYS = {"t_start", "t_end", "q", "q_deg", "note"}
 _NOISE_KEYS = set(NOISE_FIELDS) - {"seed"}
+#: Why the soil's and the sensors' values are bounded: the plant FMU refuses what lies beyond.
+WHY_PLANT_RANGE = "the ExcavatorPlant FMU's declared range (models/README.md §6)"
 _POSITIVE_SOIL = {"density", "cut_speed", "bearing"}
 _SIGNED_NOISE = {"imu_bias", "force_bias_x", "force_bias_y"}
 
@@ -238,13 +240,17 @@ def scenario_from_dict(data: dict[str, Any], source: str, folder: Path,
     soil = Soil(**{
         key: check.number(soil_table, key, "soil", getattr(Soil(), key),
                           positive=key in _POSITIVE_SOIL,
-                          non_negative=key not in SIGNED_SOIL_FIELDS)
+                          non_negative=key not in SIGNED_SOIL_FIELDS,
+                          minimum=SOIL_RANGES[key][0], maximum=SOIL_RANGES[key][1],
+                          why=WHY_PLANT_RANGE)
         for key in SOIL_FIELDS
     })
     noise_table = check.table(data, "noise", _NOISE_KEYS, "noise")
     noise = SensorNoise(seed=float(seed), **{
         key: check.number(noise_table, key, "noise", getattr(SensorNoise(), key),
-                          non_negative=key not in _SIGNED_NOISE)
+                          non_negative=key not in _SIGNED_NOISE,
+                          minimum=NOISE_RANGES[key][0], maximum=NOISE_RANGES[key][1],
+                          why=WHY_PLANT_RANGE)
         for key in sorted(_NOISE_KEYS)
     })
     base_table = check.table(data, "base", set(BASE_FIELDS), "base")

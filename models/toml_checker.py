@@ -91,11 +91,12 @@ class FieldChecker:
 
     def number(self, table: dict[str, Any], key: str, where: str,
                default: float | None = None, *, positive: bool = False,
-               non_negative: bool = False, maximum: float | None = None,
-               why: str = "") -> float:
+               non_negative: bool = False, minimum: float | None = None,
+               maximum: float | None = None, why: str = "") -> float:
         """A finite number (``default`` when absent; required when ``default`` is None).
 
-        ``maximum`` bounds it from above; ``why`` says in the message why the bound exists."""
+        ``minimum`` and ``maximum`` bound it; ``why`` says in the message why the bounds
+        exist."""
         expected = ("a positive number" if positive else "a number ≥ 0" if non_negative
                     else "a finite number")
         if key not in table:
@@ -107,8 +108,11 @@ class FieldChecker:
             raise self.invalid(where, key, "a finite number", value)
         if (positive and value <= 0) or (non_negative and value < 0):
             raise self.invalid(where, key, expected, value)
+        reason = f": {why}" if why else ""
+        if minimum is not None and value < minimum:
+            raise self.error(where, f"field '{key}': expected at least {minimum:g}, got"
+                             f" {value!r}{reason}")
         if maximum is not None and value > maximum:
-            reason = f": {why}" if why else ""
             raise self.error(where, f"field '{key}': expected at most {maximum:g}, got"
                              f" {value!r}{reason}")
         return float(value)

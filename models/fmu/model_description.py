@@ -495,6 +495,14 @@ def build_description(model: StepModel, source_files: Iterable[str]) -> str:
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, "unicode") + "\n"
 
 
+def _bound_text(variable: Variable, bound: float | None) -> str:
+    """A min or max as the table shows it: whole for an Integer (the seed's 2147483646, not
+    2.14748e+09), short otherwise; empty where there is none."""
+    if bound is None:
+        return ""
+    return str(int(bound)) if variable.type == "Integer" else f"{bound:g}"
+
+
 def variable_rows(model: StepModel) -> list[dict[str, str]]:
     """The variable table as text rows (for documentation/index.html and the README)."""
     rows = []
@@ -507,8 +515,8 @@ def variable_rows(model: StepModel) -> list[dict[str, str]]:
             "type": v.type,
             "unit": v.unit or "",
             "start": "" if v.causality == "output" else _start_text(v),
-            "min": "" if v.min is None else f"{v.min:g}",
-            "max": "" if v.max is None else f"{v.max:g}",
+            "min": _bound_text(v, v.min),
+            "max": _bound_text(v, v.max),
             "description": v.description,
         })
     return rows

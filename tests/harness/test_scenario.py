@@ -9,8 +9,10 @@ from pathlib import Path
 import pytest
 
 from harness.scenario import SCENARIOS_DIR, ScenarioError, load_scenario, scenario_names
-from models.plant.sensors import SensorNoise
-from models.plant.soil import Soil
+from models.fmu.registry import unit_model
+from models.machine import load_machine
+from models.plant.sensors import NOISE_FIELDS, SensorNoise
+from models.plant.soil import SOIL_FIELDS, Soil
 
 SHIPPED = scenario_names()
 
@@ -185,3 +187,26 @@ def test_a_broken_machine_file_is_reported_through_the_scenario(tmp_path):
     with pytest.raises(ScenarioError, match=r"case.toml: top level: field 'machine': .*broken"
                        r".toml: links\[2\] \(boom\): field 'm': expected a positive number"):
         load_scenario(path)
+
+
+def test_soil_and_sensor_values_are_bounded_as_the_plant_fmu_declares_them(tmp_path):
+    """The direct backend never runs a soil or a sensor the plant FMU would refuse: at each
+    end of the plant's declared range (read from its variable table) a value loads and reaches
+    the plant, and beyond it the scenario is refused with the file, the table and the field
+    named (below 0, where the range starts at 0, the fields' own sign checks refuse it)."""
+    plant = unit_model("ExcavatorPlant", load_machine())
+    declared = {v.name: (v.min, v.max) for v in plant.parameters}
+    fields = [("soil", key, f"soil_{key}") for key in SOIL_FIELDS]
+    fields += [("noise", key, name) for key, (name, _, _) in NOISE_FIELDS.items() if key != "seed"]
+    for table, key, fmu_name in fields:
+        low, high = declared[fmu_name]
+        ends = [(high, high * 1.5 + 1.0, "most")] + ([(low, low * 1.5 - 1.0, "least")]
+                                                     if low < 0.0 else [])
+        for end, beyond, bound in ends:
+            text = f"[{table}]\n{key} = {end!r}\n[start]"
+            path = write(tmp_path, BASE.replace("[start]", text))
+            assert load_scenario(path).plant_overrides()[fmu_name] == end
+            path = write(tmp_path, BASE.replace("[start]", text.replace(repr(end), repr(beyond))))
+            with pytest.raises(ScenarioError, match=re.escape(
+                    f"{path}: {table}: field '{key}': expected at {bound} {end:g}, got")):
+                load_scenario(path)
