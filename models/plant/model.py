@@ -26,7 +26,7 @@ every plant run from the same initial state, fed the run's valve commands.
 A non-finite input is replaced by the last good one (``status`` 1 on that step), so one NaN
 never reaches the state; a step whose end state or any output would leave the finite range
 (parameters whose dynamics the fixed sub-step cannot resolve) keeps the state it started from
-and reports that state's outputs (``status`` 2, :func:`_hold`). Every parameter declares its
+and reports that state's outputs (``status`` 2, :func:`_held`). Every parameter declares its
 domain (a range; ``seed`` an Integer, the switches Booleans), which the FMU enforces when it is
 set.
 
@@ -505,35 +505,25 @@ def _in_range(f: PlantFunctions) -> ca.Function:
     return ca.Function("plant_in_range", parts, [_all(_bounded(ca.vertcat(*parts)))])
 
 
-def _hold(f: PlantFunctions, outputs: ca.Function) -> ca.Function:
-    """``hold(in_range, z, y, lag_next, start, lag, r, status, p) -> (z, y, lag_next)``: the
-    step's end when it is ``in_range``, else the state the step started from, its outputs
-    (``status`` bit 2) and its force lag; only the branch taken is evaluated.
+def _held(outputs: ca.Function, start, lag, r, status, p):
+    """The state the step started from, its outputs (``status`` bit 2) and its force lag: what
+    a step reports that would leave the finite range.
 
     The held outputs are within the range whenever the start was a step's end (checked then);
     an entry that is not (a start never checked: the initial state, or a restored one, of
     parameters whose dynamics the fixed sub-step cannot resolve) reads 0 for an output and the
     start's for the lag."""
-    n_z = integrated_size(plant_state_layout(f.machine.n))
-    n_y = len(output_names(f.machine.n))
-    args = [ca.MX.sym(name, size) for name, size in (
-        ("z", n_z), ("y", n_y), ("lag_next", 2), ("start", n_z), ("lag", 2), ("r", 1),
-        ("status", 1), ("p", f.table.p.numel()))]
-    z, y, lag_next, start, lag, r, status, p = args
     y_held, lag_held, _ = outputs(start, lag, r, status + float(STATUS_STATE_HELD), p)
+    n_y = y_held.numel()
     v, fallback = ca.SX.sym("v", n_y + 2), ca.SX.sym("fallback", n_y + 2)
     bounded_or = ca.Function("plant_bounded_or", [v, fallback], [_bounded_or(v, fallback)])
     held = bounded_or(ca.vertcat(y_held, lag_held), ca.vertcat(ca.MX.zeros(n_y), lag))
-    return ca.Function.if_else(
-        "plant_hold",
-        ca.Function("plant_keep", args, [z, y, lag_next]),
-        ca.Function("plant_held", args, [start, held[:n_y], held[n_y:]]),
-    )
+    return start, held[:n_y], held[n_y:]
 
 
 def _step(f: PlantFunctions) -> ca.Function:
     """``step(x, u, p, c) -> (x_next, y)``: the input checked, ``substeps`` RK4 sub-steps, the
-    force estimate's lag, then the outputs; the state held (:func:`_hold`) when the state or
+    force estimate's lag, then the outputs; the state held (:func:`_held`) when the state or
     any output would leave the finite range."""
     n = f.machine.n
     lay = plant_state_layout(n)
@@ -552,8 +542,10 @@ def _step(f: PlantFunctions) -> ca.Function:
     lag, r = x[lay.slices["force_lag"]], x[lay.index("rng")]
     outputs = _outputs(f)
     y, lag_next, r_next = outputs(z, lag, r, status, p)
-    z, y, lag_next = _hold(f, outputs)(_in_range(f)(z, y, lag_next), z, y, lag_next, start,
-                                       lag, r, status, p)
+    ok = _in_range(f)(z, y, lag_next)
+    held = _held(outputs, start, lag, r, status, p)
+    z, y, lag_next = (ca.if_else(ok, kept, instead)
+                      for kept, instead in zip((z, y, lag_next), held, strict=True))
     return ca.Function(
         "plant_step", [x, u, p, c], [ca.vertcat(z, lag_next, good, r_next), y],
         ["x", "u", "p", "c"], ["x_next", "y"],
