@@ -193,6 +193,9 @@ def _link(check: FieldChecker, table: Any, index: int) -> Link:
 def _hydraulics(check: FieldChecker, data: dict[str, Any], n: int) -> Hydraulics | None:
     if "hydraulics" not in data:
         return None
+    if n < 2:
+        raise check.error("hydraulics", f"a machine of {n} link has no actuated joints (the"
+                          " actuators are those of joints 2..n); leave the table out")
     table = check.table(data, "hydraulics", _HYDRAULIC_KEYS)
     lists: dict[str, tuple[float, ...] | None] = {}
     for field in _HYDRAULIC_LISTS:

@@ -23,6 +23,8 @@ def read_toml(path: str | Path, error: type[UserError], kind: str) -> dict[str, 
     """The parsed TOML file ``path``; ``error`` (naming the file) when it cannot be read or is
     not TOML. ``kind`` names the file in messages ("machine", "scenario", …)."""
     path = Path(path)
+    if path.is_dir():
+        raise error(f"{path}: is a folder, not a {kind} file")
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:

@@ -107,6 +107,24 @@ def test_missing_file_is_named(tmp_path):
         load_machine(tmp_path / "none.toml")
 
 
+def test_a_folder_is_named_a_folder(tmp_path):
+    with pytest.raises(MachineFileError, match=re.escape(f"{tmp_path}: is a folder, not a"
+                                                         " machine file")):
+        load_machine(tmp_path)
+
+
+def test_a_one_link_machine_with_hydraulics_is_told_it_has_no_actuated_joints(tmp_path):
+    from tests.helpers.machines import machine_text
+
+    text = machine_text(2).split("[[links]]")
+    one_link = ("[[links]]".join(text[:2]).replace("q_nominal = [0.0, 0.7]", "q_nominal = [0.0]")
+                + "\n[hydraulics]\nstiffness = [1e7]\n")
+    path = write(tmp_path, one_link)
+    with pytest.raises(MachineFileError, match=re.escape(
+            f"{path}: hydraulics: a machine of 1 link has no actuated joints")):
+        load_machine(path)
+
+
 def test_base_link_range_is_optional(tmp_path):
     text = edit(r"^q_min = -0\.20\nq_max = 0\.20\n", "")
     machine = load_machine(write(tmp_path, text))
