@@ -30,6 +30,7 @@ from typing import Any
 from harness.errors import ScenarioError
 from models.errors import UserError
 from models.machine import MACHINES_DIR, Machine, MachineFileError, load_machine
+from models.plant.model import PAYLOAD_RANGE
 from models.plant.sensors import NOISE_FIELDS, NOISE_RANGES, SensorNoise
 from models.plant.soil import SIGNED_SOIL_FIELDS, SOIL_FIELDS, SOIL_RANGES, Soil
 from models.toml_checker import FieldChecker, read_toml, recorded_toml
@@ -272,7 +273,8 @@ def scenario_from_dict(data: dict[str, Any], source: str, folder: Path,
         start_q = _angles(check, start_table, "start", machine)
     else:
         start_q = tuple(machine.base.q_nominal[1:])
-    start_payload = check.number(start_table, "payload", "start", 0.0, non_negative=True)
+    start_payload = check.number(start_table, "payload", "start", 0.0, non_negative=True,
+                                 maximum=PAYLOAD_RANGE[1], why=WHY_PLANT_RANGE)
 
     repeat = None
     if "repeat" in data:

@@ -119,11 +119,15 @@ def _hydraulics(machine: Machine) -> list[Variable]:
     return out
 
 
+#: The declared range of ``bucket_capacity`` (m³).
+BUCKET_CAPACITY_RANGE = (1e-6, 1e3)
+
+
 def _bucket(machine: Machine) -> list[Variable]:
     return [
         _par("bucket_width", "bucket cutting width", machine.bucket.width, "m", 1e-3, 100),
         _par("bucket_capacity", "bucket heaped capacity", machine.bucket.capacity, "m3",
-             1e-6, 1e3),
+             *BUCKET_CAPACITY_RANGE),
         _par("dump_angle", "absolute bucket angle phi_n above which the payload flows out",
              machine.bucket.dump_angle, "rad", -10, 10),
     ]

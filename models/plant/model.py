@@ -58,7 +58,12 @@ import numpy as np
 
 from models.fmu.step_model import StepModel, Terminal, Variable, VarType, parameter
 from models.machine import Machine
-from models.machine_parameters import chain_vector, joint_names, machine_variables
+from models.machine_parameters import (
+    BUCKET_CAPACITY_RANGE,
+    chain_vector,
+    joint_names,
+    machine_variables,
+)
 from models.mechanics.chain import ChainParameters, joint_positions, rotation, tip_position
 from models.mechanics.decomposition import decomposition_expressions
 from models.plant.hydraulics import (
@@ -147,11 +152,9 @@ def _joint_names(machine: Machine) -> list[str]:
     return [link.name for link in machine.links]
 
 
-def _payload_range(variables: list[Variable]) -> tuple[float, float]:
-    """``payload_init``'s range (kg): up to the largest declared bucket (``bucket_capacity``'s
-    max) full of the densest declared soil (``soil_density``'s max)."""
-    capacity = next(v for v in variables if v.name == "bucket_capacity")
-    return 0.0, capacity.max * SOIL_RANGES["density"][1]
+#: ``payload_init``'s range (kg): up to the largest declared bucket (``bucket_capacity``'s
+#: max) full of the densest declared soil (``soil_density``'s max).
+PAYLOAD_RANGE = (0.0, BUCKET_CAPACITY_RANGE[1] * SOIL_RANGES["density"][1])
 
 
 def _declare_parameters(machine: Machine) -> _Table:
@@ -180,7 +183,7 @@ def _declare_parameters(machine: Machine) -> _Table:
     for j in range(1, n):
         add(f"q_init[{j + 1}]", machine.base.q_nominal[j], "rad",
             f"{names[j]}: initial joint angle (the plant starts at rest there)", ANGLE_RANGE)
-    add("payload_init", 0.0, "kg", "initial payload in the bucket", _payload_range(out))
+    add("payload_init", 0.0, "kg", "initial payload in the bucket", PAYLOAD_RANGE)
     add("payload_on_link", 1.0, None,
         "1: the payload's mass rides on the bucket link (weight and inertia through the"
         " chain); 0: its weight acts on the tip", type_="Boolean")

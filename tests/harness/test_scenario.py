@@ -210,3 +210,16 @@ def test_soil_and_sensor_values_are_bounded_as_the_plant_fmu_declares_them(tmp_p
             with pytest.raises(ScenarioError, match=re.escape(
                     f"{path}: {table}: field '{key}': expected at {bound} {end:g}, got")):
                 load_scenario(path)
+
+
+def test_a_start_payload_is_bounded_as_the_plant_fmu_declares_it(tmp_path):
+    """``start.payload`` up to the plant's declared ``payload_init`` maximum loads and reaches
+    the plant; beyond it the scenario is refused (the FMU would refuse it at initialisation)."""
+    plant = unit_model("ExcavatorPlant", load_machine())
+    high = next(v.max for v in plant.parameters if v.name == "payload_init")
+    at = write(tmp_path, BASE.replace("[start]", f"[start]\npayload = {high!r}"))
+    assert load_scenario(at).plant_overrides()["payload_init"] == high
+    beyond = write(tmp_path, BASE.replace("[start]", f"[start]\npayload = {2 * high!r}"))
+    with pytest.raises(ScenarioError, match=re.escape(
+            f"{beyond}: start: field 'payload': expected at most {high:g}, got")):
+        load_scenario(beyond)
