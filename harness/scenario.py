@@ -31,7 +31,7 @@ from harness.errors import ScenarioError
 from models.errors import UserError
 from models.machine import MACHINES_DIR, Machine, MachineFileError, load_machine
 from models.plant.model import PAYLOAD_RANGE
-from models.plant.sensors import NOISE_FIELDS, NOISE_RANGES, SensorNoise
+from models.plant.sensors import NOISE_FIELDS, NOISE_RANGES, SIGNED_NOISE_FIELDS, SensorNoise
 from models.plant.soil import SIGNED_SOIL_FIELDS, SOIL_FIELDS, SOIL_RANGES, Soil
 from models.toml_checker import FieldChecker, read_toml, recorded_toml
 
@@ -59,7 +59,6 @@ _NOISE_KEYS = set(NOISE_FIELDS) - {"seed"}
 #: Why the soil's and the sensors' values are bounded: the plant FMU refuses what lies beyond.
 WHY_PLANT_RANGE = "the ExcavatorPlant FMU's declared range (models/README.md §6)"
 _POSITIVE_SOIL = {"density", "cut_speed", "bearing"}
-_SIGNED_NOISE = {"imu_bias", "force_bias_x", "force_bias_y"}
 
 
 @dataclass(frozen=True)
@@ -249,7 +248,7 @@ def scenario_from_dict(data: dict[str, Any], source: str, folder: Path,
     noise_table = check.table(data, "noise", _NOISE_KEYS, "noise")
     noise = SensorNoise(seed=float(seed), **{
         key: check.number(noise_table, key, "noise", getattr(SensorNoise(), key),
-                          non_negative=key not in _SIGNED_NOISE,
+                          non_negative=key not in SIGNED_NOISE_FIELDS,
                           minimum=NOISE_RANGES[key][0], maximum=NOISE_RANGES[key][1],
                           why=WHY_PLANT_RANGE)
         for key in sorted(_NOISE_KEYS)

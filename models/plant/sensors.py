@@ -73,6 +73,8 @@ NOISE_RANGES = {
     "imu_bias": (-10.0, 10.0),
     "seed": (0.0, MODULUS - 1.0),
 }
+#: The fields that may be negative (the biases); every other one is at least 0.
+SIGNED_NOISE_FIELDS = frozenset(field for field, (low, _) in NOISE_RANGES.items() if low < 0.0)
 #: The fields of :class:`SensorNoise` that are integers (FMU type Integer).
 INTEGER_NOISE_FIELDS = frozenset({"seed"})
 
