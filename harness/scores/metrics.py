@@ -25,8 +25,10 @@ Analysed signals:
 * *as recorded*: the seat command (``seat_theta``, ``seat_omega``, ``seat_alpha``) and the
   FMU's ``alpha_total``/``alpha_imu``; the naive reproduction for the 4–5 Hz content is the
   nine-point derivative of the recorded ``omega_seat`` (the whole measured seat acceleration),
-  for the W_e values and the lumbar proxy the reference-band machine motion replayed on the
-  motion seat (``ratio_to_naive`` rows: a single run's load relative to reproducing
+  taken on the record extended as above and cut back, so the one-sided stencils at the ends,
+  which amplify the gyro's noise up to 28 times more than the central one, do not carry the
+  band; for the W_e values and the lumbar proxy the reference-band machine motion replayed on
+  the motion seat, its tilt as read and not washed out (``ratio_to_naive`` rows: a single run's load relative to reproducing
   everything; a benchmark compares with the naive design's own run instead).
 
 Similarity pairs: ``tau_ex1~alpha_machine`` (the paper's Fig. 8), ``tau_ex1~seat_alpha``
@@ -205,7 +207,7 @@ def analysed_signals(run: Run, settings: ScoreSettings, notes: list[str]) -> Ana
     if omega is not None:
         wide = edges.extend(omega)
         out.alpha_machine = edges.cut(nine_point_derivative(lowpass_zero_phase(wide, paper), h))
-        out.naive_alpha = nine_point_derivative(omega, h)
+        out.naive_alpha = edges.cut(nine_point_derivative(wide, h))
         ref = lowpass_design(settings.reference_pass_hz, settings.reference_stop_hz, fs=1.0 / h)
         omega_ref = lowpass_zero_phase(wide, ref)
         q1 = _column(run, "q1")

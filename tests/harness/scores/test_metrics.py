@@ -21,7 +21,6 @@ from harness.scores.metrics import (
     analysed_signals,
     score_run,
 )
-from models.conditioning.offline import nine_point_derivative
 from models.machine import load_machine
 from tests.helpers.feel_reference import brute_feel
 from tests.helpers.synthetic_run import EVENTS, write_run
@@ -61,17 +60,32 @@ def test_table_layout_and_keys(scored) -> None:
         assert key in keys
 
 
-def test_naive_reference_is_the_recorded_seat_acceleration(run_dir: Path, scored) -> None:
+def test_naive_reference_is_the_recorded_seat_acceleration(scored) -> None:
     # the naive reproduction is the nine-point derivative of the recorded omega_seat; the
-    # synthetic alpha_imu column is np.gradient(omega_seat), a different stencil
-    run = read_run(run_dir)
+    # synthetic alpha_imu column is np.gradient(omega_seat), a different stencil, whose 4–5 Hz
+    # content is the same to 1 % (the stencils' responses at 4.5 Hz differ by 0.3 %); with
+    # one-sided nine-point stencils at the record's ends the reference read 0.75 here
     table = scored.table
-    omega = run.signals["omega_seat"].to_numpy()
-    expected = spectra.content_ratio(np.gradient(omega, run.dt),
-                                     nine_point_derivative(omega, run.dt), run.dt)
-    assert value(table, "resonance", "ratio_to_naive", "alpha_imu") == pytest.approx(
-        expected, rel=1e-12)
+    assert value(table, "resonance", "ratio_to_naive", "alpha_imu") == pytest.approx(1.0,
+                                                                                      abs=0.01)
     assert value(table, "resonance", "ratio_to_naive", "naive") == 1.0
+
+
+def test_naive_reference_of_a_noisy_gyro_is_not_its_edges(tmp_path: Path) -> None:
+    """With the shipped gyro's white noise (2 mrad/s) on ``omega_seat``, a second derivative of
+    the same record (``np.gradient``, second order) has the naive reference's 4–5 Hz content
+    to 2 %: the record's first and last samples, where a one-sided nine-point stencil
+    amplifies the noise up to 28 times more than the central one, do not carry the band (they made it five times too
+    large, and a naive design's own ratio 0.2)."""
+    directory = write_run(tmp_path / "run")
+    frame = pd.read_parquet(directory / "signals.parquet")
+    rng = np.random.default_rng(11)
+    frame["omega_seat"] = frame["omega_seat"] + rng.normal(0.0, 2e-3, len(frame))
+    frame["alpha_imu"] = np.gradient(frame["omega_seat"].to_numpy(), DT)
+    frame.to_parquet(directory / "signals.parquet", index=False)
+    table = score_run(read_run(directory)).table
+    assert value(table, "resonance", "ratio_to_naive", "alpha_imu") == pytest.approx(1.0,
+                                                                                      abs=0.02)
 
 
 def test_feel_rows_recomputed_from_the_signals(run_dir: Path, scored) -> None:
