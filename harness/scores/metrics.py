@@ -28,8 +28,9 @@ Analysed signals:
   taken on the record extended as above and cut back, so the one-sided stencils at the ends,
   which amplify the gyro's noise up to 28 times more than the central one, do not carry the
   band; for the W_e values and the lumbar proxy the reference-band machine motion replayed on
-  the motion seat, its tilt as read and not washed out (``ratio_to_naive`` rows: a single run's load relative to reproducing
-  everything; a benchmark compares with the naive design's own run instead).
+  the motion seat, its tilt as read and not washed out (``ratio_to_naive`` rows: a single
+  run's load relative to reproducing everything; a benchmark compares with the naive design's
+  own run instead).
 
 Similarity pairs: ``tau_ex1~alpha_machine`` (the paper's Fig. 8), ``tau_ex1~seat_alpha``
 (the paper's reading for a design) and ``true_ddq1_soil~seat_alpha`` (the design's feel:

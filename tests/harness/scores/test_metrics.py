@@ -75,8 +75,8 @@ def test_naive_reference_of_a_noisy_gyro_is_not_its_edges(tmp_path: Path) -> Non
     """With the shipped gyro's white noise (2 mrad/s) on ``omega_seat``, a second derivative of
     the same record (``np.gradient``, second order) has the naive reference's 4–5 Hz content
     to 2 %: the record's first and last samples, where a one-sided nine-point stencil
-    amplifies the noise up to 28 times more than the central one, do not carry the band (they made it five times too
-    large, and a naive design's own ratio 0.2)."""
+    amplifies the noise up to 28 times more than the central one, do not carry the band (they
+    made it five times too large, and a naive design's own ratio 0.2)."""
     directory = write_run(tmp_path / "run")
     frame = pd.read_parquet(directory / "signals.parquet")
     rng = np.random.default_rng(11)
