@@ -30,7 +30,7 @@ from typing import Any
 from harness.errors import ScenarioError
 from models.errors import UserError
 from models.machine import MACHINES_DIR, Machine, MachineFileError, load_machine
-from models.plant.model import PAYLOAD_RANGE
+from models.plant.model import PAYLOAD_RANGE, spring_ranges
 from models.plant.sensors import NOISE_FIELDS, NOISE_RANGES, SIGNED_NOISE_FIELDS, SensorNoise
 from models.plant.soil import SIGNED_SOIL_FIELDS, SOIL_FIELDS, SOIL_RANGES, Soil
 from models.toml_checker import FieldChecker, read_toml, recorded_toml
@@ -254,10 +254,13 @@ def scenario_from_dict(data: dict[str, Any], source: str, folder: Path,
         for key in sorted(_NOISE_KEYS)
     })
     base_table = check.table(data, "base", set(BASE_FIELDS), "base")
-    ground = SiteGround(
-        k_b=check.number(base_table, "k_b", "base", machine.base.k_b, positive=True),
-        c_b=check.number(base_table, "c_b", "base", machine.base.c_b, non_negative=True),
-    )
+    springs = spring_ranges(machine)
+    ground = SiteGround(**{
+        key: check.number(base_table, key, "base", getattr(machine.base, key),
+                          positive=key == "k_b", non_negative=True,
+                          maximum=springs[key][1], why=WHY_PLANT_RANGE)
+        for key in ("k_b", "c_b")
+    })
     driver_table = check.table(data, "driver", _DRIVER_KEYS, "driver")
     driver = DriverSettings(
         gain=check.number(driver_table, "gain", "driver", DriverSettings.gain,

@@ -223,3 +223,24 @@ def test_a_start_payload_is_bounded_as_the_plant_fmu_declares_it(tmp_path):
     with pytest.raises(ScenarioError, match=re.escape(
             f"{beyond}: start: field 'payload': expected at most {high:g}, got")):
         load_scenario(beyond)
+
+
+def test_the_site_s_ground_is_bounded_as_the_plant_fmu_declares_it(tmp_path):
+    """``[base]``'s ``k_b`` and ``c_b`` up to the plant's declared maximum load and reach the
+    plant; beyond it the scenario is refused by name (the FMU would refuse it at
+    initialisation, the direct backend ran a plant that its sub-step no longer resolved). The
+    maximum is the link-1-alone rule, recomputed here from the machine file's numbers."""
+    machine = load_machine()
+    plant = unit_model("ExcavatorPlant", machine)
+    link = machine.links[0]
+    omega = 2.0 * math.pi * 30.0  # link 1 alone on the ground at 30 Hz
+    inertia = link.I + link.m * (link.c[0] ** 2 + link.c[1] ** 2)
+    for key, rule in (("k_b", inertia * omega**2), ("c_b", 2.0 * inertia * omega)):
+        high = next(v.max for v in plant.parameters if v.name == key)
+        assert high == pytest.approx(rule, rel=1e-12)
+        at = write(tmp_path, BASE.replace("[start]", f"[base]\n{key} = {high!r}\n[start]"))
+        assert load_scenario(at).plant_overrides()[key] == high
+        beyond = write(tmp_path, BASE.replace("[start]", f"[base]\n{key} = {2 * high!r}\n[start]"))
+        with pytest.raises(ScenarioError, match=re.escape(
+                f"{beyond}: base: field '{key}': expected at most {high:g}, got")):
+            load_scenario(beyond)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 from functools import cache
 
@@ -15,7 +16,7 @@ from harness.scenario import load_scenario
 from harness.simulation.direct import run_plant
 from harness.simulation.events import flag_runs
 from models.conditioning.offline import nine_point_derivative
-from models.machine import DEFAULT_MACHINE, load_machine, machine_from_dict
+from models.machine import DEFAULT_MACHINE, MachineFileError, load_machine, machine_from_dict
 from models.mechanics.chain import chain_parameter_symbols, link_lagrangians
 from models.plant.model import (
     output_names,
@@ -23,6 +24,7 @@ from models.plant.model import (
     plant_model,
     plant_modes,
     plant_state_layout,
+    spring_ranges,
 )
 from models.plant.sensors import MODULUS, lcg_next
 
@@ -258,3 +260,43 @@ def test_shorter_chains_build_and_rest(links):
     names = output_names(links)
     ddq = y[:, [names.index(f"true_ddq{k}") for k in range(1, links + 1)]]
     assert np.abs(ddq).max() < 1e-8
+
+
+@pytest.mark.parametrize("springs", ["stiffness", "all"])
+def test_the_sub_step_resolves_the_springs_up_to_their_declared_maxima(springs):
+    """bucket_impact's first 10 s with every spring (the ground's and the oil columns') at its
+    declared maximum, or also every damper at its own: halving the 0.5 ms sub-step changes each
+    truth output by less than 2 % of its range (measured 1.3 % for the tracks' contact share,
+    stiffness alone; 5e-4 with the dampers); ten times stiffer, beyond the declared range, by
+    more than half of it (measured 185 %): the range ends where the fixed sub-step stops
+    resolving the plant."""
+    scenario = dataclasses.replace(load_scenario("bucket_impact"), duration=10.0)
+    ranges = spring_ranges(MACHINE)
+
+    def change(scale: float) -> float:
+        overrides = {name: (scale if name.startswith("k_") else 1.0) * high
+                     for name, (_, high) in ranges.items()
+                     if springs == "all" or name.startswith("k_")}
+        coarse = run_plant(scenario, 10, overrides).signals
+        fine = run_plant(scenario, 20, overrides).signals
+        return max(np.abs(coarse[c] - fine[c]).max() / max(np.abs(fine[c]).max(), 1e-9)
+                   for c in output_names(MACHINE.n) if c.startswith("true_"))
+
+    assert change(1.0) < 0.02
+    if springs == "stiffness":
+        assert change(10.0) > 0.5
+
+
+def test_a_machine_whose_own_spring_the_sub_step_cannot_resolve_is_refused_by_field():
+    """A machine file whose bucket's oil column is stiffer than the plant's rule allows (the
+    bucket alone on it above 30 Hz) builds no plant: the message names the file, the table,
+    the entry and the maximum."""
+    data = tomllib.loads(DEFAULT_MACHINE.read_text())
+    high = spring_ranges(MACHINE)["k_h[4]"][1]
+    data["hydraulics"]["stiffness"][2] = 2.0 * high
+    machine = machine_from_dict(data, "stiff.toml")
+    with pytest.raises(MachineFileError, match=re.escape(
+            f"stiff.toml: [hydraulics] stiffness, entry 3 (bucket, the plant's k_h[4]) ="
+            f" {2.0 * high:g} N.m/rad is beyond what the plant's fixed sub-step resolves:"
+            f" expected at most {high:g}")):
+        plant_model(machine)
