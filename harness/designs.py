@@ -184,14 +184,20 @@ def load_designs(unit: StepModel, path: str | Path = DEFAULT_DESIGNS) -> dict[st
     return designs
 
 
+def unknown_design(path: str | Path, name: str, designs: dict[str, Design]) -> DesignError:
+    """The error for a design ``name`` the designs file ``path`` does not have: the file, the
+    closest name and the designs it has."""
+    close = difflib.get_close_matches(name, list(designs), n=1)
+    hint = f"did you mean '{close[0]}'? " if close else ""
+    return DesignError(f"{path}: no design named '{name}' ({hint}have: {', '.join(designs)})")
+
+
 def select_design(unit: StepModel, name: str, path: str | Path = DEFAULT_DESIGNS) -> Design:
     """The design ``name`` of a designs file, its parameters checked; an error naming the
     file, the designs it has and the closest name when there is no such design."""
     designs = load_designs(unit, path)
     if name not in designs:
-        close = difflib.get_close_matches(name, list(designs), n=1)
-        hint = f"did you mean '{close[0]}'? " if close else ""
-        raise DesignError(f"{path}: no design named '{name}' ({hint}have: {', '.join(designs)})")
+        raise unknown_design(path, name, designs)
     design = designs[name]
     design.parameters  # noqa: B018 - checked now, where the design is chosen
     return design

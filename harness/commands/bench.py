@@ -113,7 +113,7 @@ def _conditionings(items: list[str], unit: StepModel) -> list[tuple[float, float
 
 def cases_of(args: argparse.Namespace) -> list[Case]:
     """The sweep's cases from the arguments (validated before anything runs)."""
-    from harness.designs import load_designs
+    from harness.designs import load_designs, unknown_design
     from harness.scenario import load_scenario, scenario_name
     from harness.studies.bench import (
         NAIVE,
@@ -132,8 +132,7 @@ def cases_of(args: argparse.Namespace) -> list[Case]:
     chosen = args.design or list(designs)
     unknown = [d for d in chosen if d not in designs]
     if unknown:
-        raise SweepError(f"{args.designs}: no design named '{unknown[0]}'"
-                         f" (have: {', '.join(designs)})")
+        raise unknown_design(args.designs, unknown[0], designs)
     if NAIVE not in designs:
         raise SweepError(f"{args.designs}: needs a '{NAIVE}' design (the load reference)")
     chosen = list(dict.fromkeys([NAIVE, *chosen]))
@@ -185,6 +184,6 @@ def run(args: argparse.Namespace) -> int:
                   f" {row.load_removed:.3f} ({front})")
     if not summary.empty and summary["feel_kept"].isna().all():
         print("  feel not scored: the runs have no true_ddq1_soil (a plant without the"
-              " counterfactual twin)")
+              " counterfactual twin), or the soil never moved the seat in them")
     return 0
 

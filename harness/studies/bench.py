@@ -265,6 +265,16 @@ def simulate_case(case: Case, scenario: Scenario, settings: dict[str, float],
     return run_scenario(scenario, design, backend=case.backend, progress=False, fmus=fmus)
 
 
+def has_soil_truth(run: Run) -> bool:
+    """Whether a run's feel can be scored: it has the soil's counterfactual effect on the seat
+    (``true_ddq1_soil``), and that effect is not the same throughout (a scenario whose bucket
+    never meets the soil has a truth of 0: there is no feel to keep, and none to miss)."""
+    if SOIL_TRUTH not in run.signals.columns:
+        return False
+    truth = run.signals[SOIL_TRUTH].to_numpy(dtype=float)
+    return bool(np.ptp(truth) > 0.0)
+
+
 def case_row(case: Case, designs_file: str | Path = DEFAULT_DESIGNS,
              fmus: dict[str, Path] | None = None, simulate: Simulate = simulate_case) -> dict:
     """Run and score one case; raises on any failure (see :func:`safe_case_row`). The row
@@ -277,7 +287,7 @@ def case_row(case: Case, designs_file: str | Path = DEFAULT_DESIGNS,
     if held:  # the plant did not integrate this machine: nothing to score it on
         raise SweepError(f"{case.label()}: {held}; the case is not scored")
     row = case_scores(run.with_meta(scenario=scenario.name, design=case.design))
-    row["soil_truth"] = float(SOIL_TRUTH in run.signals.columns)
+    row["soil_truth"] = float(has_soil_truth(run))
     if "latency" in run.signals.columns:
         row["seat_latency_s"] = float(run.signals["latency"].iloc[-1])
     return row | {"wall_time_s": time.perf_counter() - started, TRACES: case_traces(run)}

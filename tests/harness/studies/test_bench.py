@@ -4,6 +4,7 @@ equal conditioning, variations checked by the scenario checker, failures, resume
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import numpy as np
@@ -15,6 +16,7 @@ from harness.cli import main, parser
 from harness.commands.bench import VARIATION_FAMILIES, cases_of
 from harness.errors import ScenarioError, SweepError
 from harness.report.bench_report import write_bench_outputs
+from harness.runs import read_run
 from harness.scenario import load_scenario, scenario_path
 from harness.scores.feel import feel_kept
 from harness.studies.bench import (
@@ -25,6 +27,7 @@ from harness.studies.bench import (
     SOIL_LAG,
     Case,
     grid,
+    has_soil_truth,
     read_traces,
     run_sweep,
     safe_case_row,
@@ -35,6 +38,7 @@ from harness.studies.ranking import FEEL_FLOOR, design_summary, pareto_ranks
 from models.conditioning.offline import lowpass_design
 from tests.helpers.feel_reference import band_amplitude_sum, brute_feel
 from tests.helpers.machines import write_scenario
+from tests.helpers.synthetic_run import write_run
 
 SCENARIO = "bucket_impact"  # the shortest shipped scenario (10 s)
 DT = 0.005
@@ -142,6 +146,9 @@ def test_bad_ranges_and_conditionings_name_the_option(tmp_path, capsys):
     assert "--conditioning 10: expected PASS:STOP" in capsys.readouterr().err
     assert main(["bench", SCENARIO, "--grid", "soil.density=-5", "--out", out]) == 2
     assert "soil: field 'density': expected a positive number" in capsys.readouterr().err
+    assert main(["bench", SCENARIO, "--design", "selective_coupeld", "--out", out]) == 2
+    assert ("no design named 'selective_coupeld' (did you mean 'selective_coupled'?"
+            in capsys.readouterr().err)
 
 
 # --- deliberately bad designs on a record whose soil-caused seat motion is known ----------
@@ -469,3 +476,20 @@ def test_a_scenario_given_several_ways_is_one_scenario_of_the_sweep(tmp_path, mo
     args = parser().parse_args(["bench", "mine.toml", str(mine), "--design", "selective_ext"])
     cases = cases_of(args)
     assert {c.scenario for c in cases} == {str(mine.resolve())} and len(cases) == 2
+
+
+def test_a_run_in_which_the_soil_never_moved_the_seat_has_no_feel_to_score(tmp_path):
+    """A soil truth of 0 throughout (a bucket that never meets the soil) is no truth to score
+    the feel against: the case's feel is "feel not scored", as for a run without the column,
+    not "keeps no feel" for every design, naive included."""
+    run = read_run(write_run(tmp_path / "run"))
+    assert has_soil_truth(run)
+    still = run.signals.assign(true_ddq1_soil=0.0)
+    assert not has_soil_truth(dataclasses.replace(run, signals=still))
+    assert not has_soil_truth(dataclasses.replace(run, signals=still.drop(
+        columns="true_ddq1_soil")))
+    table = hand_table()
+    table.loc[table["scenario"] == "a", "soil_truth"] = 0.0
+    table = table[table["scenario"] == "a"]
+    summary = design_summary(table)
+    assert set(summary["standing"]) == {"feel not scored"}
