@@ -134,8 +134,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         }
         return NULL;
     }
-    return (fmi2Component)fmu_instantiate("fmi2Instantiate", instanceName, fmuGUID, &host,
-                                          loggingOn);
+    return (fmi2Component)fmu_instantiate(
+        "fmi2Instantiate", instanceName, fmuGUID, &host,
+        loggingOn ? FMU_LOG_WITH_LOGGING_ON : FMU_LOG_WITH_LOGGING_OFF);
 }
 
 void fmi2FreeInstance(fmi2Component c) {

@@ -175,8 +175,10 @@ fmi3Instance fmi3InstantiateCoSimulation(
                                     "intermediate update (providesIntermediateUpdate=false)");
     }
     host_for(&host, instanceEnvironment, logMessage);
+    /* FMI 3.0: "If loggingOn = fmi3True, then all <LogCategories> are enabled." */
     return (fmi3Instance)fmu_instantiate("fmi3InstantiateCoSimulation", instanceName,
-                                         instantiationToken, &host, loggingOn);
+                                         instantiationToken, &host,
+                                         loggingOn ? FMU_LOG_ALL : FMU_LOG_WITH_LOGGING_OFF);
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(

@@ -310,7 +310,7 @@ static int work_fits(work_function *work) {
 }
 
 fmu_instance *fmu_instantiate(const char *function, const char *name, const char *guid,
-                              const fmu_host *host, int logging_on) {
+                              const fmu_host *host, unsigned log_mask) {
     fmu_instance *m;
     size_t length;
     if (!host || !host->allocate || !host->deallocate) return NULL;
@@ -337,7 +337,7 @@ fmu_instance *fmu_instantiate(const char *function, const char *name, const char
     }
     memcpy(m->name, name, length);
     m->host = *host;
-    m->log_mask = logging_on ? FMU_LOG_WITH_LOGGING_ON : FMU_LOG_WITH_LOGGING_OFF;
+    m->log_mask = log_mask & FMU_LOG_ALL;
     load_start_values(m);
     if (!add_live(m)) {
         host_error(host, name, "%s: out of memory (the set of live instances)", function);
@@ -829,8 +829,9 @@ fmu_status fmu_state_serialize(fmu_instance *m, const void *state, unsigned char
     return FMU_OK;
 }
 
-/* A parsed state is one this FMU could have been in: a reachable mode, consistent times,
- * parameters in range, integral where they are Integer or Boolean, and ordered. */
+/* A parsed state is one this FMU could have been in: a reachable mode, consistent times (the
+ * last step ending by a defined stop time), finite outputs, parameters in range, integral where
+ * they are Integer or Boolean, and ordered. */
 static fmu_status check_restored(const fmu_instance *m, const fmu_state *s) {
     static const char what[] = "serialized FMU state: ";
     unsigned vr;
@@ -840,6 +841,7 @@ static fmu_status check_restored(const fmu_instance *m, const fmu_state *s) {
     }
     if (!isfinite(s->start_time) || !isfinite(s->end_time) ||
         (s->stop_defined && !(s->stop_time >= s->start_time)) ||
+        (s->stop_defined && !(s->end_time <= s->stop_time + time_tolerance(s->stop_time))) ||
         !(s->end_time >= s->start_time - time_tolerance(s->start_time)) ||
         (s->mode != FMU_ERROR_MODE &&
          !(s->since_grid >= -grid_slack(fmax(fabs(s->start_time), fabs(s->end_time))) &&
@@ -849,6 +851,13 @@ static fmu_status check_restored(const fmu_instance *m, const fmu_state *s) {
                          "of the last step %.17g s, %.17g s past the last grid point reached",
                          what, s->start_time, s->stop_time, s->stop_defined, s->end_time,
                          s->since_grid);
+    }
+    for (vr = 0; vr < MODEL_N_VARIABLES; vr++) {
+        const fmu_variable *v = &model_variables[vr];
+        if (v->causality == FMU_OUTPUT && !isfinite(s->y[v->index])) {
+            return fmu_error(m, "%soutput '%s' = %g is not finite (no step of this FMU gives it)",
+                             what, v->name, s->y[v->index]);
+        }
     }
     for (vr = 0; vr < MODEL_N_VARIABLES; vr++) {
         const fmu_variable *v = &model_variables[vr];

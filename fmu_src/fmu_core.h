@@ -68,10 +68,11 @@ enum {
 };
 
 /* Log categories: their bits and names (FMU_LOG_WARNING, FMU_LOG_ERROR_NAME, FMU_LOG_ALL...) are
- * generated into model_config.h from models/fmu/model_description.py, as is what loggingOn at
- * instantiation switches on (FMU_LOG_WITH_LOGGING_ON: every category but logCalls) and what
- * passes with logging off (FMU_LOG_WITH_LOGGING_OFF: errors). fmi2SetDebugLogging without
- * categories switches every category on or off, as both standards say. */
+ * generated into model_config.h from models/fmu/model_description.py, as is what FMI 2.0's
+ * loggingOn at instantiation switches on (FMU_LOG_WITH_LOGGING_ON: every category but logCalls;
+ * FMI 3.0's switches on all of them, FMU_LOG_ALL, as that standard says) and what passes with
+ * logging off (FMU_LOG_WITH_LOGGING_OFF: errors). SetDebugLogging without categories switches
+ * every category on or off, as both standards say. */
 
 typedef struct fmu_instance fmu_instance;
 typedef struct fmu_host fmu_host;
@@ -87,7 +88,8 @@ struct fmu_host {
 };
 
 FMU_HIDDEN fmu_instance *fmu_instantiate(const char *function, const char *name,
-                                         const char *guid, const fmu_host *host, int logging_on);
+                                         const char *guid, const fmu_host *host,
+                                         unsigned log_mask);
 FMU_HIDDEN void fmu_free(fmu_instance *m);
 FMU_HIDDEN int fmu_is_live(const fmu_instance *m);
 FMU_HIDDEN int fmu_allowed(fmu_instance *m, unsigned mask, const char *function);

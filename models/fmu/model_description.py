@@ -46,8 +46,9 @@ MAX_COMMUNICATION_STEP = 3600.0
 
 class LogCategory(NamedTuple):
     """One log category of the C layer: its name, the C macro of its bit (``model_config.h``),
-    what it lets through, and whether it is on after instantiation with ``loggingOn`` true and
-    with ``loggingOn`` false."""
+    what it lets through, and whether it is on after an FMI 2.0 instantiation with ``loggingOn``
+    true and after one with ``loggingOn`` false (FMI 3.0's ``loggingOn`` true switches on every
+    category, as that standard says)."""
 
     name: str
     macro: str
@@ -67,8 +68,8 @@ LOG_CATEGORIES = (
     LogCategory("logStatusFatal", "FMU_LOG_FATAL",
                 "Messages of calls that return fmi2Fatal (on even with logging off)", True, True),
     LogCategory("logCalls", "FMU_LOG_CALLS",
-                "Every fmi2 call with its arguments (not switched on by loggingOn at"
-                " instantiation)", False, False),
+                "Every fmi2 call with its arguments (FMI 2.0: not switched on by loggingOn at"
+                " instantiation; FMI 3.0: loggingOn switches on every category)", False, False),
 )
 #: The name that switches on every category (fmi2SetDebugLogging with no category does too).
 LOG_ALL = ("logAll", "All of the above, logCalls included")

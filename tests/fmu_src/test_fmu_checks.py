@@ -4,9 +4,11 @@
   initialization and when a tunable parameter is set, the same pairs as
   ``check_parameter_order`` refuses in Python;
 - restored FMU states are checked like a set, not only checksummed: a blob whose checksum was
-  recomputed over ``theta_max = -1``, an impossible mode or an unordered pair is refused, and a
+  recomputed over ``theta_max = -1``, an impossible mode, an unordered pair, a last step past a
+  defined stop time or a non-finite output is refused, and a
   blob's ``c`` is evaluated again from its ``p``;
-- ``SetDebugLogging(on, 0 categories)`` switches every category, ``logCalls`` too;
+- ``SetDebugLogging(on, 0 categories)`` switches every category, ``logCalls`` too, and so does
+  FMI 3.0's ``loggingOn`` at instantiation (FMI 2.0's leaves ``logCalls`` off);
 - an input of magnitude 1e301 is out of range (status bit 2), not non-finite (bit 1);
 - the set of live instances: hundreds of instances made and freed in random order, every live
   one accepted and every freed one refused at every moment.
@@ -189,6 +191,11 @@ def parameter_offset(model, name: str) -> int:
     return SERIAL_HEADER + 8 * (model.n_x + model.n_c + len(model.inputs) + index)
 
 
+def output_offset(model, index: int) -> int:
+    return SERIAL_HEADER + 8 * (model.n_x + model.n_c + len(model.inputs)
+                                + len(model.parameters) + index)
+
+
 def serialized(m: Master) -> bytes:
     state = m.fmu.getFMUstate() if m.version == 2 else m.fmu.getFMUState()
     if m.version == 2:
@@ -243,6 +250,13 @@ def test_a_forged_state_is_refused_and_the_instance_still_works(unit, seat, seat
         "(several)": {44: struct.pack("<I", 0b1100)},
         # the FMU's own time a whole internal step past the last grid point it reached
         "inconsistent time": {48: struct.pack("<d", seat.step_size)},
+        # a stop time defined at the start, 20 steps before the last step's end
+        "inconsistent time: start 0 s, stop 0 s (defined: 1), end of the last step 0.1": {
+            12: struct.pack("<I", struct.unpack_from("<I", blob, 12)[0] | 2),
+            64: struct.pack("<d", 0.0)},
+        # an output no step gives (the outputs are guarded finite)
+        f"output '{seat.outputs[0].name}' = nan is not finite": {
+            output_offset(seat, 0): struct.pack("<d", float("nan"))},
     }
     deserialize = m.fmu.deSerializeFMUstate if version == 2 else m.fmu.deserializeFMUState
     for message, changes in forged.items():
@@ -286,6 +300,23 @@ def test_debug_logging_without_categories_switches_every_category(unit, version)
     before = len(m.category_messages("logCalls"))
     m.do_step(H, H)
     assert len(m.category_messages("logCalls")) == before
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_logging_on_at_instantiation_switches_on_what_each_standard_says(unit, version):
+    """FMI 3.0: "If loggingOn = fmi3True, then all <LogCategories> are enabled", so a step is
+    logged under ``logCalls`` at once; FMI 2.0 leaves the choice to the FMU, whose loggingOn
+    switches on every category but ``logCalls``. With loggingOn false neither logs a call."""
+    toy = toy_model()
+    on = unit(toy, version, logging_on=True)
+    off = unit(toy, version, logging_on=False)
+    for m in (on, off):
+        m.initialize()
+        m.do_step(0.0, H)
+    logged = [text for text in on.category_messages("logCalls")
+              if text.startswith(f"fmi{version}DoStep(currentCommunicationPoint=0")]
+    assert len(logged) == (1 if version == 3 else 0)
+    assert off.category_messages("logCalls") == []
 
 
 @pytest.mark.parametrize("version", [2, 3])
