@@ -30,7 +30,8 @@ from typing import Any
 from harness.errors import ScenarioError
 from models.errors import UserError
 from models.machine import MACHINES_DIR, Machine, MachineFileError, load_machine
-from models.plant.model import PAYLOAD_RANGE, spring_ranges
+from models.machine_parameters import spring_ranges
+from models.plant.model import PAYLOAD_RANGE
 from models.plant.sensors import NOISE_FIELDS, NOISE_RANGES, SIGNED_NOISE_FIELDS, SensorNoise
 from models.plant.soil import SIGNED_SOIL_FIELDS, SOIL_FIELDS, SOIL_RANGES, Soil
 from models.toml_checker import FieldChecker, read_toml, recorded_toml

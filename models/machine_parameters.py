@@ -67,12 +67,48 @@ def _ranges(machine: Machine) -> list[Variable]:
     return out
 
 
+#: The fastest swing (Hz) of one link alone on a spring of the plant's declared ranges. The
+#: chain's modes couple, and the tracks' and the bucket's one-sided contacts stiffen them, so
+#: the whole plant's fastest dynamics lie well above one link's: with every spring at the
+#: maximum this gives, halving the 0.5 ms sub-step changes bucket_impact's outputs by 1.3 % of
+#: their range at most (the tracks' contact share), at 40 Hz by 27 %, at 100 Hz by 185 %. The
+#: shipped machine's base rocks at 4.0 Hz on it alone, its bucket at 16.8 Hz.
+FASTEST_MODE_HZ = 30.0
+
+
+def spring_ranges(machine: Machine) -> dict[str, tuple[float, float]]:
+    """The declared ranges of the machine's springs and dampers in every unit, ``k_b``, ``c_b``
+    (the ground) and ``k_h[j]``, ``c_h[j]`` (the oil columns): up to the stiffness that swings
+    link j alone (its inertia about joint j, the next links held only by their own springs) at
+    :data:`FASTEST_MODE_HZ`, and the damping critical there, which is as far as the plant's
+    sub-step resolves them (the plant refuses a machine file beyond them; the seat unit, whose
+    base is A-stable, keeps a file's own value within its range). Stiffer or more damped springs
+    leave the sub-step behind without a sign: on the shipped machine the plant rocked at 3
+    rad/s² r.m.s. from ``k_b`` = 2e12 N·m/rad, and its bucket at 1000 rad/s² from ``k_h[4]`` =
+    1e12, every output finite and ``status`` 0."""
+    omega = 2.0 * math.pi * FASTEST_MODE_HZ
+    out = {}
+    for j, link in enumerate(machine.links, start=1):
+        inertia = link.I + link.m * (link.c[0] ** 2 + link.c[1] ** 2)
+        stiffness, damping = ("k_b", "c_b") if j == 1 else (f"k_h[{j}]", f"c_h[{j}]")
+        out[stiffness] = (1e-6, inertia * omega**2)
+        out[damping] = (0.0, 2.0 * inertia * omega)
+    return out
+
+
+def _spring_range(machine: Machine, name: str, value: float) -> tuple[float, float]:
+    """``name``'s range of :func:`spring_ranges`, widened to the file's own ``value`` (a unit
+    never declares its start value out of range)."""
+    low, high = spring_ranges(machine)[name]
+    return low, max(high, value)
+
+
 def _base(machine: Machine) -> list[Variable]:
     return [
         _par("k_b", "base pitch stiffness of the ground under the tracks", machine.base.k_b,
-             "N.m/rad", 1e-6, 1e15),
+             "N.m/rad", *_spring_range(machine, "k_b", machine.base.k_b)),
         _par("c_b", "base pitch damping of the ground under the tracks", machine.base.c_b,
-             "N.m.s/rad", 0, 1e15),
+             "N.m.s/rad", *_spring_range(machine, "c_b", machine.base.c_b)),
     ]
 
 
@@ -104,9 +140,9 @@ def _hydraulics(machine: Machine) -> list[Variable]:
         k, name = j - 2, machine.links[j - 1].name
         out += [
             _par(f"k_h[{j}]", f"{name}: oil-column stiffness at the joint", hyd.stiffness[k],
-                 "N.m/rad", 1e-6, 1e15),
+                 "N.m/rad", *_spring_range(machine, f"k_h[{j}]", hyd.stiffness[k])),
             _par(f"c_h[{j}]", f"{name}: oil-column damping at the joint", hyd.damping[k],
-                 "N.m.s/rad", 0, 1e15),
+                 "N.m.s/rad", *_spring_range(machine, f"c_h[{j}]", hyd.damping[k])),
             _par(f"tau_relief[{j}]", f"{name}: relief-pressure torque limit",
                  hyd.relief_torque[k], "N.m", 1e-6, 1e12),
             _par(f"valve_lag[{j}]", f"{name}: valve time constant", hyd.valve_lag[k], "s",

@@ -50,7 +50,7 @@ estimate's two lag states, the last good input (n − 1) and the noise generator
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cache
 
 import casadi as ca
@@ -60,14 +60,17 @@ from models.fmu.step_model import StepModel, Terminal, Variable, VarType, parame
 from models.machine import Machine, MachineFileError
 from models.machine_parameters import (
     BUCKET_CAPACITY_RANGE,
+    FASTEST_MODE_HZ,
     chain_vector,
     joint_names,
     machine_variables,
+    spring_ranges,
 )
 from models.mechanics.chain import ChainParameters, joint_positions, rotation, tip_position
 from models.mechanics.decomposition import decomposition_expressions
 from models.plant.hydraulics import (
     actuator_torque,
+    actuators,
     inverse_saturation,
     relief_flow,
     valve_rate,
@@ -157,51 +160,6 @@ def _joint_names(machine: Machine) -> list[str]:
 PAYLOAD_RANGE = (0.0, BUCKET_CAPACITY_RANGE[1] * SOIL_RANGES["density"][1])
 
 
-#: The fastest swing (Hz) of one link alone on a spring of the plant's declared ranges. The
-#: chain's modes couple, and the tracks' and the bucket's one-sided contacts stiffen them, so
-#: the whole plant's fastest dynamics lie well above one link's: with every spring at the
-#: maximum this gives, halving the 0.5 ms sub-step changes bucket_impact's outputs by 1.3 % of
-#: their range at most (the tracks' contact share), at 40 Hz by 27 %, at 100 Hz by 185 %. The
-#: shipped machine's base rocks at 4.0 Hz on it alone, its bucket at 16.8 Hz.
-FASTEST_MODE_HZ = 30.0
-
-
-def spring_ranges(machine: Machine) -> dict[str, tuple[float, float]]:
-    """The plant's declared ranges of its springs and dampers, ``k_b``, ``c_b`` (the ground) and
-    ``k_h[j]``, ``c_h[j]`` (the oil columns): up to the stiffness that swings link j alone (its
-    inertia about joint j, the next links held only by their own springs) at
-    :data:`FASTEST_MODE_HZ`, and the damping critical there. Stiffer or more damped springs
-    leave the sub-step behind without a sign: on the shipped machine the plant rocked at 3
-    rad/s² r.m.s. from ``k_b`` = 2e12 N·m/rad, and its bucket at 1000 rad/s² from ``k_h[4]`` =
-    1e12, every output finite and ``status`` 0."""
-    omega = 2.0 * np.pi * FASTEST_MODE_HZ
-    out = {}
-    for j, link in enumerate(machine.links, start=1):
-        inertia = link.I + link.m * (link.c[0] ** 2 + link.c[1] ** 2)
-        stiffness, damping = ("k_b", "c_b") if j == 1 else (f"k_h[{j}]", f"c_h[{j}]")
-        out[stiffness] = (1e-6, inertia * omega**2)
-        out[damping] = (0.0, 2.0 * inertia * omega)
-    return out
-
-
-def _with_spring_ranges(machine: Machine, variables: list[Variable]) -> list[Variable]:
-    """``variables`` with the springs' ranges of :func:`spring_ranges`, or a
-    :class:`MachineFileError` for a machine whose own value is beyond them."""
-    ranges = spring_ranges(machine)
-    out = []
-    for v in variables:
-        if v.name in ranges:
-            low, high = ranges[v.name]
-            if not low <= v.start <= high:
-                raise MachineFileError(
-                    f"{machine.source}: {_spring_field(machine, v.name)} = {v.start:g} {v.unit}"
-                    f" is beyond what the plant's fixed sub-step resolves: expected at most"
-                    f" {high:g} ({FASTEST_MODE_HZ:g} Hz for that link alone)")
-            v = replace(v, min=low, max=high)
-        out.append(v)
-    return out
-
-
 def _spring_field(machine: Machine, name: str) -> str:
     """Where the machine file holds the spring or damper ``name`` of :func:`spring_ranges`."""
     if name in ("k_b", "c_b"):
@@ -211,11 +169,31 @@ def _spring_field(machine: Machine, name: str) -> str:
     return f"[hydraulics] {key}, entry {j - 1} ({machine.links[j - 1].name}, the plant's {name})"
 
 
+def _check_springs(machine: Machine) -> None:
+    """A :class:`MachineFileError` for a machine whose own spring or damper is beyond
+    :func:`~models.machine_parameters.spring_ranges`: the plant's sub-step would not resolve
+    it."""
+    values = {"k_b": (machine.base.k_b, "N.m/rad"), "c_b": (machine.base.c_b, "N.m.s/rad")}
+    if machine.n > 1:
+        hydraulics = actuators(machine)
+        for j in range(2, machine.n + 1):
+            values[f"k_h[{j}]"] = (hydraulics.stiffness[j - 2], "N.m/rad")
+            values[f"c_h[{j}]"] = (hydraulics.damping[j - 2], "N.m.s/rad")
+    for name, (low, high) in spring_ranges(machine).items():
+        value, unit = values[name]
+        if not low <= value <= high:
+            raise MachineFileError(
+                f"{machine.source}: {_spring_field(machine, name)} = {value:g} {unit} is beyond"
+                f" what the plant's fixed sub-step resolves: expected at most {high:g}"
+                f" ({FASTEST_MODE_HZ:g} Hz for that link alone)")
+
+
 def _declare_parameters(machine: Machine) -> _Table:
     n = machine.n
     names = _joint_names(machine)
-    out = _with_spring_ranges(machine, list(machine_variables(
-        machine, ("chain", "base", "base_rest", "tracks", "hydraulics", "bucket"))))
+    _check_springs(machine)
+    out = list(machine_variables(machine, ("chain", "base", "base_rest", "tracks", "hydraulics",
+                                           "bucket")))
 
     def add(name: str, start: float, unit: str | None, description: str,
             limits: tuple[float, float] | None = None, type_: VarType = "Real") -> None:

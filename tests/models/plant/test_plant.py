@@ -17,6 +17,7 @@ from harness.simulation.direct import run_plant
 from harness.simulation.events import flag_runs
 from models.conditioning.offline import nine_point_derivative
 from models.machine import DEFAULT_MACHINE, MachineFileError, load_machine, machine_from_dict
+from models.machine_parameters import spring_ranges
 from models.mechanics.chain import chain_parameter_symbols, link_lagrangians
 from models.plant.model import (
     output_names,
@@ -24,7 +25,6 @@ from models.plant.model import (
     plant_model,
     plant_modes,
     plant_state_layout,
-    spring_ranges,
 )
 from models.plant.sensors import MODULUS, lcg_next
 
