@@ -179,11 +179,10 @@ def checked_limits(scenarios: list[str], designs_file: str | Path = DEFAULT_DESI
 
 def _not_computed(limit: Limit, row: pd.Series) -> str:
     if limit.score in SOIL_SCORES and not row.get("soil_truth", 1.0):
-        return ("not computed: the run has no true_ddq1_soil (a plant without the"
-                " counterfactual twin)")
+        return ("not computed: the run has no true_ddq1_soil that varies (a plant without the"
+                " counterfactual twin, or a run whose bucket never touched soil)")
     if limit.score in SOIL_SCORES:
-        return ("not computed: the command or true_ddq1_soil does not vary (a design that"
-                " commands nothing, or a run whose bucket never touched soil)")
+        return "not computed: the command does not vary (a design that commands nothing)"
     return "not computed for this run"
 
 

@@ -118,8 +118,8 @@ def test_a_limit_the_run_cannot_compute_fails_and_says_why(tmp_path, capsys):
     code = main(["accept", str(path), "--out", str(tmp_path / "a")])
     out = capsys.readouterr().out
     assert code == 1
-    assert re.search(r"^FAIL .*soil_lag_max: not computed: the command or true_ddq1_soil does"
-                     r" not vary", out, re.M), out
+    assert re.search(r"^FAIL .*soil_lag_max: not computed: the run has no true_ddq1_soil that"
+                     r" varies \(.*a run whose bucket never touched soil\)", out, re.M), out
 
 
 def test_shipped_limits_pass(accepted):
