@@ -23,9 +23,16 @@ square roots are the least relative standard deviations of ``k_b`` and ``c_b`` (
 :func:`ground_bound`). The responses run on the record's own samples, each step exact for an
 input linear between samples with ``M₁₁`` held over it.
 
-An estimator that also reads the inclinometer can in principle do better (the pendulum reads
-``θ − (r_y/g) θ̈``, models/README.md §4.3); the bound here is for one that takes the base's
-motion from the gyro, as the unit does.
+An estimator that also reads the inclinometer can do better: the pendulum at ``(r_x, r_y)`` on
+link 1 reads ``atan2(g sin θ − θ̈ r_y − θ̇² r_x, g cos θ + θ̈ r_x − θ̇² r_y)``, about
+``θ − (r_y/g) θ̈`` (models/README.md §4.4), with white noise of its own. Given an
+:class:`Inclinometer`, its reading's sensitivities (the reading's partial derivatives along the
+record's motion times the responses' tilt, rate and acceleration) join the gyro's, each sensor
+weighted by its own noise: the bound for an estimator that reads both, as the unit does not. A
+constant offset of the reading needs no nuisance of its own: in the reading's small-angle form
+it is the rest moment's column (a constant tilt), and with both free the two nearly equal
+columns hand the bound to the reading's second-order terms (a quarter apart on the test's
+record with its exact and its small-angle partials).
 """
 
 from __future__ import annotations
@@ -55,45 +62,110 @@ class GroundBound:
     """The length of the spells of full contact the bound counts."""
 
 
-def response_rates(inertia: np.ndarray, c_b: float, k_b: float, drives: np.ndarray,
-                   starts: np.ndarray, h: float) -> np.ndarray:
-    """The rates ``ẋ`` of ``M₁₁ ẍ + c_b ẋ + k_b x = drive`` at the samples, one column per
-    drive (``drives``: samples × columns) and initial state (``starts``: 2 × columns), each
-    step exact for an input linear between samples and ``M₁₁`` held over the step (the step's
-    matrix exponential is taken again only where ``M₁₁`` changes)."""
+@dataclass(frozen=True)
+class Inclinometer:
+    """A pendulum inclinometer on link 1: its position in the link's frame (m), the standard
+    deviation of its white noise (rad per sample) and the gravity it reads (m/s²)."""
+
+    point: tuple[float, float]
+    sigma: float
+    gravity: float
+
+
+@dataclass(frozen=True)
+class Motion:
+    """Tilts, rates and accelerations at the samples, one column per drive."""
+
+    positions: np.ndarray
+    rates: np.ndarray
+    accelerations: np.ndarray
+
+
+def response_motion(inertia: np.ndarray, c_b: float, k_b: float, drives: np.ndarray,
+                    starts: np.ndarray, h: float) -> Motion:
+    """The motion of ``M₁₁ ẍ + c_b ẋ + k_b x = drive`` at the samples, one column per drive
+    (``drives``: samples × columns) and initial state (``starts``: 2 × columns), each step
+    exact for an input linear between samples and ``M₁₁`` held over the step (the step's
+    matrix exponential is taken again only where ``M₁₁`` changes); the acceleration is the
+    equation's at each sample."""
     states = np.array(starts, dtype=float)
     ramps = np.diff(drives, axis=0, append=drives[-1:])
-    rates = np.empty(drives.shape)
+    positions, rates = np.empty(drives.shape), np.empty(drives.shape)
     augmented = np.zeros((4, 4))
     augmented[2, 3] = 1.0
     held = None
     for i, m in enumerate(inertia):
-        rates[i] = states[1]
+        positions[i], rates[i] = states
         if m != held:
             augmented[:2, :3] = h * np.array([[0.0, 1.0, 0.0], [-k_b / m, -c_b / m, 1.0 / m]])
             step = linalg.expm(augmented)
             held = m
         states = step[:2, :2] @ states + np.outer(step[:2, 2], drives[i]) \
             + np.outer(step[:2, 3], ramps[i])
-    return rates
+    accelerations = (drives - c_b * rates - k_b * positions) / inertia[:, None]
+    return Motion(positions, rates, accelerations)
+
+
+def response_rates(inertia: np.ndarray, c_b: float, k_b: float, drives: np.ndarray,
+                   starts: np.ndarray, h: float) -> np.ndarray:
+    """The rates of :func:`response_motion` (what the gyro sees)."""
+    return response_motion(inertia, c_b, k_b, drives, starts, h).rates
+
+
+def pendulum_reading(theta: np.ndarray, omega: np.ndarray, alpha: np.ndarray,
+                     inclinometer: Inclinometer) -> np.ndarray:
+    """What the pendulum reads on a base at tilt ``theta``, rate ``omega`` and acceleration
+    ``alpha`` (module docstring)."""
+    r_x, r_y = inclinometer.point
+    g = inclinometer.gravity
+    return np.arctan2(g * np.sin(theta) - alpha * r_y - omega**2 * r_x,
+                      g * np.cos(theta) + alpha * r_x - omega**2 * r_y)
+
+
+def pendulum_gains(theta: np.ndarray, omega: np.ndarray, alpha: np.ndarray,
+                   inclinometer: Inclinometer) -> np.ndarray:
+    """The reading's partial derivatives by the tilt, the rate and the acceleration at each
+    sample (samples × 3)."""
+    r_x, r_y = inclinometer.point
+    g = inclinometer.gravity
+    across = g * np.sin(theta) - alpha * r_y - omega**2 * r_x
+    along = g * np.cos(theta) + alpha * r_x - omega**2 * r_y
+    square = across**2 + along**2
+
+    def gain(d_across: np.ndarray, d_along: np.ndarray) -> np.ndarray:
+        return (along * d_across - across * d_along) / square
+
+    return np.column_stack([gain(g * np.cos(theta), -g * np.sin(theta)),
+                            gain(-2.0 * omega * r_x, -2.0 * omega * r_y),
+                            gain(np.full_like(theta, -r_y), np.full_like(theta, r_x))])
 
 
 def spell_information(inertia: np.ndarray, theta: np.ndarray, omega: np.ndarray, k_b: float,
-                      c_b: float, sigma: float, h: float) -> np.ndarray:
+                      c_b: float, sigma: float, h: float, inclinometer: Inclinometer | None = None,
+                      alpha: np.ndarray | None = None) -> np.ndarray:
     """The Fisher information of ``(ln k_b, ln c_b)`` from one spell of full contact (module
-    docstring), its initial state and the rest moment left free."""
+    docstring), its initial state and the rest moment left free; with an ``inclinometer`` (and
+    the spell's acceleration ``alpha``) from both sensors."""
     n = theta.size
     drives = np.column_stack([-k_b * (theta - theta[0]), -c_b * omega, np.zeros(n),
                               np.zeros(n), np.ones(n)])
     starts = np.array([[0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0, 0.0]])
-    columns = response_rates(inertia, c_b, k_b, drives, starts, h)
+    motion = response_motion(inertia, c_b, k_b, drives, starts, h)
+    columns = motion.rates / sigma
+    if inclinometer is not None:
+        if alpha is None:
+            raise ValueError("the inclinometer's sensitivities need the spell's acceleration")
+        gains = pendulum_gains(theta, omega, alpha, inclinometer)
+        reading = (gains[:, :1] * motion.positions + gains[:, 1:2] * motion.rates
+                   + gains[:, 2:] * motion.accelerations) / inclinometer.sigma
+        columns = np.vstack([columns, reading])
     scale = np.linalg.norm(columns, axis=0)
     scale[scale == 0.0] = 1.0
     unit = columns / scale
     information = unit.T @ unit
     own, cross, nuisance = information[:2, :2], information[:2, 2:], information[2:, 2:]
     reduced = own - cross @ np.linalg.pinv(nuisance) @ cross.T
-    return reduced * np.outer(scale[:2], scale[:2]) / sigma**2
+    return reduced * np.outer(scale[:2], scale[:2])
 
 
 def full_contact_spells(contact: np.ndarray, h: float) -> list[tuple[int, int]]:
@@ -107,22 +179,28 @@ def full_contact_spells(contact: np.ndarray, h: float) -> list[tuple[int, int]]:
 
 def bound_from_spells(spells: list[tuple[int, int]], inertia: np.ndarray, theta: np.ndarray,
                       omega: np.ndarray, k_b: float, c_b: float, sigma: float,
-                      h: float) -> GroundBound:
-    """The bound (module docstring) over the given spells of a record sampled every ``h``."""
+                      h: float, inclinometer: Inclinometer | None = None,
+                      alpha: np.ndarray | None = None) -> GroundBound:
+    """The bound (module docstring) over the given spells of a record sampled every ``h``,
+    from the gyro alone or, with an ``inclinometer`` and the record's acceleration ``alpha``,
+    from both sensors."""
     information = np.zeros((2, 2))
     for a, b in spells:
-        information += spell_information(inertia[a:b], theta[a:b], omega[a:b], k_b, c_b,
-                                         sigma, h)
+        information += spell_information(
+            inertia[a:b], theta[a:b], omega[a:b], k_b, c_b, sigma, h, inclinometer,
+            None if alpha is None else alpha[a:b])
     covariance = np.linalg.inv(information)
     return GroundBound(k_b=float(np.sqrt(covariance[0, 0])),
                        c_b=float(np.sqrt(covariance[1, 1])), spells=len(spells),
                        seconds=sum(b - a for a, b in spells) * h)
 
 
-def ground_bound(run: Run, k_b: float, c_b: float, sigma: float) -> GroundBound:
+def ground_bound(run: Run, k_b: float, c_b: float, sigma: float,
+                 inclinometer_sigma: float | None = None) -> GroundBound:
     """The bound over a plant run's spells of full contact, on the site's ground ``k_b``,
-    ``c_b`` (the plant's), for a gyro of noise ``sigma`` (rad/s per sample); the base's motion,
-    the tracks' contact and the pose's inertia from the run's truth."""
+    ``c_b`` (the plant's), for a gyro of noise ``sigma`` (rad/s per sample) and, given its
+    noise ``inclinometer_sigma`` (rad per sample), the plant's inclinometer at the seat point
+    too; the base's motion, the tracks' contact and the pose's inertia from the run's truth."""
     signals = run.signals
     n = run.machine.n
     q, dq, ddq = (signals[[f"true_{name}{i}" for i in range(1, n + 1)]].to_numpy(dtype=float)
@@ -131,4 +209,8 @@ def ground_bound(run: Run, k_b: float, c_b: float, sigma: float) -> GroundBound:
     t = signals["t"].to_numpy(dtype=float)
     h = float(np.median(np.diff(t)))
     spells = full_contact_spells(signals["true_track_contact"].to_numpy(dtype=float), h)
-    return bound_from_spells(spells, inertia, q[:, 0], dq[:, 0], k_b, c_b, sigma, h)
+    inclinometer = (None if inclinometer_sigma is None else
+                    Inclinometer(run.machine.seat.point, inclinometer_sigma,
+                                 run.machine.gravity))
+    return bound_from_spells(spells, inertia, q[:, 0], dq[:, 0], k_b, c_b, sigma, h,
+                             inclinometer, ddq[:, 0])

@@ -20,9 +20,12 @@ from harness.scenario import load_scenario
 from harness.simulation.direct import run_plant
 from harness.studies.ground_bound import (
     FULL_CONTACT,
+    Inclinometer,
     bound_from_spells,
     full_contact_spells,
     ground_bound,
+    pendulum_reading,
+    response_motion,
     response_rates,
 )
 from tests.helpers.kinematics import geometric_model
@@ -93,6 +96,64 @@ def test_the_bound_is_the_spread_of_an_efficient_estimate():
     assert spread[1] == pytest.approx(bound.c_b, rel=0.25)
     assert np.all(np.abs(errors.mean(axis=0)) <= 3.0 * spread / np.sqrt(TRIALS))
     assert bound.c_b > 2.0 * bound.k_b  # the damping is the harder of the two to tell
+
+
+PENDULUM = Inclinometer((0.10, 1.95), 1e-4, 9.81)
+BOTH_TRIALS = 40
+
+
+def estimate_from_both(reading: np.ndarray, pendulum: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """``(ln k_b, ln c_b)`` minimising both sensors' output errors, each over its own noise:
+    the model's motion under ``d`` from a free initial state and rest moment, read by the gyro
+    and by a small-angle pendulum, ``θ − (r_y/g) θ̈`` (not the bound's exact partials); the free
+    quantities are solved for at each trial of ``(k_b, c_b)``."""
+    n = d.size
+    drives = np.column_stack([-d, np.zeros(n), np.zeros(n), np.ones(n)])
+    starts = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+    lever = PENDULUM.point[1] / PENDULUM.gravity
+    measured = np.r_[reading / SIGMA, pendulum / PENDULUM.sigma]
+
+    def residual(p: np.ndarray) -> np.ndarray:
+        motion = response_motion(np.full(n, INERTIA), np.exp(p[1]), np.exp(p[0]), drives,
+                                 starts, H)
+        read = motion.positions - lever * motion.accelerations
+        columns = np.vstack([motion.rates / SIGMA, read / PENDULUM.sigma])
+        forced, free = columns[:, 0], columns[:, 1:]
+        nuisance, *_ = np.linalg.lstsq(free, measured - forced, rcond=None)
+        return measured - forced - free @ nuisance
+
+    start = np.log([K_B, C_B])
+    return optimize.least_squares(residual, start, x_scale=1e-3, diff_step=1e-6).x
+
+
+def test_the_bound_from_both_sensors_is_the_spread_of_an_efficient_estimate():
+    """The same record at a tenth of its size (so the pendulum's reading departs from its
+    small-angle form by less than 1e-6 rad), read by the gyro and by a pendulum inclinometer at
+    (0.10, 1.95) m with the shipped sensors' noises (2 mrad/s, 0.1 mrad): over 40 noise draws
+    the estimate that
+    reads both spreads as the bound from both says, to within 30 % (the sample's own standard
+    deviation is uncertain by about 11 %), unbiased to within three standard errors; and that
+    bound is far below the gyro's alone (the pendulum reads the rocking's acceleration, 30
+    times its tilt there, with a noise 50 times smaller as a tilt than the integrated gyro's)."""
+    t = np.arange(0.0, 8.0, H)
+    theta, omega, d = (x / 10.0 for x in (*true_record(t), drive(t)))  # a linear base
+    alpha = (-d - C_B * omega - K_B * theta) / INERTIA
+    inertia = np.full(t.size, INERTIA)
+    gyro = bound_from_spells([(0, t.size)], inertia, theta, omega, K_B, C_B, SIGMA, H)
+    both = bound_from_spells([(0, t.size)], inertia, theta, omega, K_B, C_B, SIGMA, H,
+                             PENDULUM, alpha)
+    read = pendulum_reading(theta, omega, alpha, PENDULUM)
+    rng = np.random.default_rng(17)
+    estimates = np.array([
+        estimate_from_both(omega + SIGMA * rng.standard_normal(t.size),
+                           read + PENDULUM.sigma * rng.standard_normal(t.size), d)
+        for _ in range(BOTH_TRIALS)])
+    errors = estimates - np.log([K_B, C_B])
+    spread = errors.std(axis=0, ddof=1)
+    assert spread[0] == pytest.approx(both.k_b, rel=0.3)
+    assert spread[1] == pytest.approx(both.c_b, rel=0.3)
+    assert np.all(np.abs(errors.mean(axis=0)) <= 3.0 * spread / np.sqrt(BOTH_TRIALS))
+    assert both.c_b < gyro.c_b / 10.0 and both.k_b < gyro.k_b / 10.0
 
 
 def test_spells_of_full_contact_are_the_long_enough_runs_of_it():
