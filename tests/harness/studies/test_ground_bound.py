@@ -78,6 +78,16 @@ def estimate(reading: np.ndarray, d: np.ndarray) -> np.ndarray:
     return optimize.least_squares(residual, start, x_scale=0.01, diff_step=1e-4).x
 
 
+def assert_spread_is_the_bound(estimates: np.ndarray, bound, rel: float) -> None:
+    """The estimates of ``(ln k_b, ln c_b)`` over the noise draws spread as ``bound`` says, to
+    within ``rel``, and are unbiased to within three standard errors."""
+    errors = estimates - np.log([K_B, C_B])
+    spread = errors.std(axis=0, ddof=1)
+    assert spread[0] == pytest.approx(bound.k_b, rel=rel)
+    assert spread[1] == pytest.approx(bound.c_b, rel=rel)
+    assert np.all(np.abs(errors.mean(axis=0)) <= 3.0 * spread / np.sqrt(len(estimates)))
+
+
 def test_the_bound_is_the_spread_of_an_efficient_estimate():
     """Over 60 noise draws on an 8 s record the output-error estimate of ``ln k_b`` and
     ``ln c_b`` spreads as the bound says, to within 25 % (the sample's own standard deviation
@@ -90,11 +100,7 @@ def test_the_bound_is_the_spread_of_an_efficient_estimate():
     d = drive(t)
     estimates = np.array([estimate(omega + SIGMA * rng.standard_normal(t.size), d)
                           for _ in range(TRIALS)])
-    errors = estimates - np.log([K_B, C_B])
-    spread = errors.std(axis=0, ddof=1)
-    assert spread[0] == pytest.approx(bound.k_b, rel=0.25)
-    assert spread[1] == pytest.approx(bound.c_b, rel=0.25)
-    assert np.all(np.abs(errors.mean(axis=0)) <= 3.0 * spread / np.sqrt(TRIALS))
+    assert_spread_is_the_bound(estimates, bound, rel=0.25)
     assert bound.c_b > 2.0 * bound.k_b  # the damping is the harder of the two to tell
 
 
@@ -148,11 +154,7 @@ def test_the_bound_from_both_sensors_is_the_spread_of_an_efficient_estimate():
         estimate_from_both(omega + SIGMA * rng.standard_normal(t.size),
                            read + PENDULUM.sigma * rng.standard_normal(t.size), d)
         for _ in range(BOTH_TRIALS)])
-    errors = estimates - np.log([K_B, C_B])
-    spread = errors.std(axis=0, ddof=1)
-    assert spread[0] == pytest.approx(both.k_b, rel=0.3)
-    assert spread[1] == pytest.approx(both.c_b, rel=0.3)
-    assert np.all(np.abs(errors.mean(axis=0)) <= 3.0 * spread / np.sqrt(BOTH_TRIALS))
+    assert_spread_is_the_bound(estimates, both, rel=0.3)
     assert both.c_b < gyro.c_b / 10.0 and both.k_b < gyro.k_b / 10.0
 
 
