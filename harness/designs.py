@@ -126,12 +126,14 @@ def check_order(unit: StepModel, values: dict[str, float], given: set[str], sour
 
 def check_parameters(unit: StepModel, parameters: dict[str, Any], source: str, where: str,
                      base: dict[str, float] | None = None,
-                     labels: dict[str, str] | None = None) -> dict[str, float]:
+                     labels: dict[str, str] | None = None,
+                     over: dict[str, float] | None = None) -> dict[str, float]:
     """``parameters`` checked against ``unit`` (module docstring) and returned as numbers.
 
-    ``base`` holds values already set under these (a design's, below ``--set``); the ordered
-    pairs are checked on the unit's defaults, then ``base``, then ``parameters``. ``labels``
-    show a parameter as the user gave it (a command's option)."""
+    ``base`` holds values already set under these (a design's, below ``--set``), ``over``
+    values that will replace them (a benchmark's conditioning); the ordered pairs are checked
+    on what the unit runs with: its defaults, then ``base``, then ``parameters``, then
+    ``over``. ``labels`` show a parameter as the user gave it (a command's option)."""
     labels = labels or {}
     table = {v.name: v for v in unit.parameters}
     out = {}
@@ -139,8 +141,9 @@ def check_parameters(unit: StepModel, parameters: dict[str, Any], source: str, w
         if key not in table:
             raise _unknown(source, where, key, table)
         out[key] = _number(source, where, labels.get(key, key), value, table[key])
-    effective = {v.name: float(v.start) for v in unit.parameters} | (base or {}) | out
-    check_order(unit, effective, set(out), source, where, labels)
+    effective = ({v.name: float(v.start) for v in unit.parameters} | (base or {}) | out
+                 | (over or {}))
+    check_order(unit, effective, set(out) - set(over or {}), source, where, labels)
     return out
 
 
@@ -158,6 +161,13 @@ class Design:
     def parameters(self) -> dict[str, float]:
         """The design's parameters for its unit (checked: :func:`check_parameters`)."""
         return check_parameters(self.unit, self.entries, self.source, f"design '{self.name}'")
+
+    def parameters_under(self, over: dict[str, float]) -> dict[str, float]:
+        """The design's parameters with ``over`` in place of its own (a benchmark's
+        conditioning), the ordered pairs checked on those: a design's own conditioning that a
+        benchmark replaces is not held against it."""
+        return check_parameters(self.unit, self.entries, self.source, f"design '{self.name}'",
+                                over=over) | over
 
 
 def load_designs(unit: StepModel, path: str | Path = DEFAULT_DESIGNS) -> dict[str, Design]:

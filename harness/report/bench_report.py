@@ -291,8 +291,9 @@ def write_bench_outputs(table: pd.DataFrame, out_dir: str | Path,
         " at the same conditioning is the load reference."
     )
     legend = (
-        "Feel kept = soil correlation × (1 − lag/0.5 s) × min(gain, 1/gain) of the seat command"
-        " against the plant's soil-caused seat acceleration (true_ddq1_soil); load removed ="
+        "Feel kept = max(r − r⁻, 0) × (1 − lag/0.5 s) × min(gain, 1/gain) of the seat command"
+        " against the plant's soil-caused seat acceleration (true_ddq1_soil), r its soil"
+        " correlation and r⁻ its strongest anti-correlation at shorter lags; load removed ="
         " 1 − mean of 4–5 Hz content, W_e r.m.s. and VDV, quasi-static and biodynamic"
         " lumbar-proxy fluctuation, each relative to naive on the same case. Ranked per"
         f" conditioning by Pareto front, then by the sum; a design with feel kept below"

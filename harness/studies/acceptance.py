@@ -41,6 +41,7 @@ from harness.studies.bench import (
     SOIL_GAIN,
     SOIL_LAG,
     Case,
+    check_designs,
     run_sweep,
 )
 from harness.studies.ranking import with_relative_load
@@ -215,6 +216,20 @@ def acceptance_cases(limits: list[Limit], conditioning: tuple[float, float]
             for scenario, design in sorted(pairs)]
 
 
+def check_accept_designs(limits: list[Limit], designs_file: str | Path,
+                         conditioning: tuple[float, float]) -> None:
+    """Every design the limits name, and ``naive`` (the load reference), checked on every
+    scenario's machine at the run's conditioning before anything runs: a design that cannot
+    run is a configuration error, not a failed limit."""
+    scenarios = {lim.scenario: load_scenario(lim.scenario) for lim in limits}
+    unit = unit_model("SalientSeat", next(iter(scenarios.values())).machine)
+    if NAIVE not in load_designs(unit, designs_file):
+        raise AcceptanceError(f"{designs_file}: needs a '{NAIVE}' design (every limit's load"
+                              " reference)")
+    names = [NAIVE, *dict.fromkeys(lim.design for lim in limits)]
+    check_designs(scenarios, designs_file, names, [conditioning])
+
+
 def run_acceptance(scenarios: list[str], out_dir: str | Path,
                    designs_file: str | Path = DEFAULT_DESIGNS,
                    workers: int | None = None,
@@ -226,6 +241,7 @@ def run_acceptance(scenarios: list[str], out_dir: str | Path,
     limits = [v.limit for v in checked.verdicts]
     if not limits:
         return checked
+    check_accept_designs(limits, designs_file, conditioning)
     mark_folder(Path(out_dir), "accept")
     table = run_sweep(acceptance_cases(limits, conditioning), out_dir, designs_file, workers)
     return Acceptance(evaluate(limits, table), checked.without_limits)

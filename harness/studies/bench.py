@@ -42,7 +42,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from harness.designs import DEFAULT_DESIGNS, Design, check_parameters, load_designs
+from harness.designs import (
+    DEFAULT_DESIGNS,
+    Design,
+    check_parameters,
+    load_designs,
+    unknown_design,
+)
 from harness.errors import ScenarioError, SweepError, UserError
 from harness.publish import write_atomic
 from harness.runs import Run
@@ -222,10 +228,13 @@ def check_designs(scenarios: dict[str, Scenario], designs_file: str | Path,
         unit = unit_model("SalientSeat", scenario.machine)
         designs = load_designs(unit, designs_file)
         try:
-            for design in names:
-                designs[design].parameters  # noqa: B018 - the check itself
             for edges in conditionings:
                 check_conditioning(edges, unit, f"conditioning {conditioning_label(edges)}")
+            for design in names:
+                if design not in designs:
+                    raise unknown_design(designs_file, design, designs)
+                for edges in conditionings:
+                    designs[design].parameters_under(conditioning_parameters(edges))
         except UserError as exc:
             machine = scenario.machine
             raise type(exc)(f"{exc} (scenario {name} runs on {machine.source},"
@@ -237,8 +246,12 @@ def case_settings(case: Case, scenario: Scenario, designs_file: str | Path) -> d
     designs = load_designs(unit_model("SalientSeat", scenario.machine), designs_file)
     if case.design not in designs:
         raise SweepError(f"{designs_file}: no design named '{case.design}'")
-    pass_hz, stop_hz = case.conditioning
-    return designs[case.design].parameters | {"cond_pass_hz": pass_hz, "cond_stop_hz": stop_hz}
+    return designs[case.design].parameters_under(conditioning_parameters(case.conditioning))
+
+
+def conditioning_parameters(edges: tuple[float, float]) -> dict[str, float]:
+    """A benchmark's conditioning as the seat unit's parameters."""
+    return {"cond_pass_hz": edges[0], "cond_stop_hz": edges[1]}
 
 
 def case_scores(run: Run) -> dict[str, float]:

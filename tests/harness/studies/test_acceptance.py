@@ -229,3 +229,32 @@ def test_skipped_scenarios_still_give_a_junit_file(tmp_path, capsys):
                                                                              "1")
     assert suite.find("testcase/skipped").get("message").startswith("no [acceptance.DESIGN]")
     assert root.findall(".//failure") == []
+
+
+@pytest.mark.parametrize(("design", "message"), [
+    ("w_ext = 11.0", "design 'mine': field 'w_ext': expected a number in [-10, 10], got 11"),
+    ("bandstop_low_hz = 6.0\nbandstop_high_hz = 5.0",
+     "design 'mine': 'bandstop_low_hz' = 6 must be below 'bandstop_high_hz' = 5"),
+])
+def test_a_design_that_cannot_run_is_refused_before_anything_runs(tmp_path, capsys, design,
+                                                                   message):
+    """A limit's design with a value out of range or an unordered pair is a configuration error:
+    exit 2 naming the file, the design and the field, with no case run and nothing written (it
+    used to run every case and report the limit failed)."""
+    path = scenario_with(tmp_path, "[acceptance.mine]\nsoil_correlation_min = 0.5\n")
+    designs = tmp_path / "designs.toml"
+    designs.write_text(f"[designs.naive]\nw_ext = 0.0\n[designs.mine]\n{design}\n")
+    out = tmp_path / "a"
+    assert main(["accept", str(path), "--designs", str(designs), "--out", str(out)]) == 2
+    assert f"{designs}: {message}" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_designs_file_without_naive_is_refused_before_anything_runs(tmp_path, capsys):
+    path = scenario_with(tmp_path, "[acceptance.mine]\nsoil_correlation_min = 0.5\n")
+    designs = tmp_path / "designs.toml"
+    designs.write_text("[designs.mine]\nw_ext = 1.0\n")
+    out = tmp_path / "a"
+    assert main(["accept", str(path), "--designs", str(designs), "--out", str(out)]) == 2
+    assert f"{designs}: needs a 'naive' design" in capsys.readouterr().err
+    assert not out.exists()

@@ -14,7 +14,8 @@ from scipy import signal
 
 from harness.cli import main, parser
 from harness.commands.bench import VARIATION_FAMILIES, cases_of
-from harness.errors import ScenarioError, SweepError
+from harness.designs import select_design
+from harness.errors import DesignError, ScenarioError, SweepError
 from harness.report.bench_report import write_bench_outputs
 from harness.runs import read_run
 from harness.scenario import load_scenario, scenario_path
@@ -26,6 +27,8 @@ from harness.studies.bench import (
     SOIL_GAIN,
     SOIL_LAG,
     Case,
+    case_settings,
+    check_designs,
     grid,
     has_soil_truth,
     read_traces,
@@ -36,6 +39,7 @@ from harness.studies.bench import (
 )
 from harness.studies.ranking import FEEL_FLOOR, design_summary, pareto_ranks
 from models.conditioning.offline import lowpass_design
+from models.fmu.registry import unit_model
 from tests.helpers.feel_reference import band_amplitude_sum, brute_feel
 from tests.helpers.machines import write_scenario
 from tests.helpers.synthetic_run import write_run
@@ -493,3 +497,18 @@ def test_a_run_in_which_the_soil_never_moved_the_seat_has_no_feel_to_score(tmp_p
     table = table[table["scenario"] == "a"]
     summary = design_summary(table)
     assert set(summary["standing"]) == {"feel not scored"}
+
+
+def test_a_design_s_own_conditioning_that_the_bench_replaces_is_not_held_against_it(tmp_path):
+    """A design that sets only ``cond_pass_hz = 5`` (above the unit's default stop edge, 3 Hz)
+    cannot run as it is, but a benchmark replaces both edges with its ``--conditioning``: there
+    it is checked, and run, on 10:20 Hz (it used to be refused before the bench began)."""
+    designs = tmp_path / "designs.toml"
+    designs.write_text("[designs.naive]\nw_ext = 0.0\n[designs.mine]\ncond_pass_hz = 5.0\n")
+    scenario = load_scenario(SCENARIO)
+    check_designs({SCENARIO: scenario}, designs, ["naive", "mine"], [(10.0, 20.0)])
+    settings = case_settings(Case(SCENARIO, "mine", conditioning=(10.0, 20.0)), scenario,
+                             designs)
+    assert (settings["cond_pass_hz"], settings["cond_stop_hz"]) == (10.0, 20.0)
+    with pytest.raises(DesignError, match=r"'cond_pass_hz' = 5 must be below 'cond_stop_hz' = 3"):
+        select_design(unit_model("SalientSeat", scenario.machine), "mine", designs)
