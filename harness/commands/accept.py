@@ -111,8 +111,16 @@ def run(args: argparse.Namespace) -> int:
         lim = v.limit
         mark = "PASS" if v.passed else "FAIL"
         where = f"{lim.scenario_name}/{lim.design}".ljust(width)
-        detail = v.error or f"{v.measured:.4g} {'≥' if lim.bound == 'min' else '≤'} {lim.value:g}"
+        detail = v.error or f"{v.measured:.4g} {_relation(lim.bound, v.passed)} {lim.value:g}"
         print(f"{mark}  {where}  {lim.score}_{lim.bound}: {detail}")
     failed = sum(not v.passed for v in verdicts)
     print(f"{len(verdicts) - failed} passed, {failed} failed")
     return 1 if failed else 0
+
+
+def _relation(bound: str, passed: bool) -> str:
+    """How a measured value stands to its limit: what holds when it passes (``≥`` a minimum,
+    ``≤`` a maximum), what breaks it when it fails (``<``, ``>``)."""
+    if bound == "min":
+        return "≥" if passed else "<"
+    return "≤" if passed else ">"

@@ -64,7 +64,7 @@ def test_a_tightened_limit_fails_naming_the_metric(tmp_path, capsys):
     code = main(["accept", str(path), "--junit", str(junit), "--out", str(tmp_path / "a")])
     out = capsys.readouterr().out
     assert code == 1
-    assert re.search(r"^FAIL .*selective_ext +resonance_vs_naive_max: [\d.e-]+ ≤ 1e-06$", out,
+    assert re.search(r"^FAIL .*selective_ext +resonance_vs_naive_max: [\d.e-]+ > 1e-06$", out,
                      re.M), out
     assert re.search(r"^PASS .*we_rms_vs_naive_max", out, re.M)
     failures = ET.parse(junit).getroot().findall(".//failure")
