@@ -228,7 +228,8 @@ def parsed_assignments(items: list[str]) -> dict[str, float | bool]:
         try:
             out[name.strip()] = float(text)
         except ValueError as exc:
-            raise DesignError(f"--set {item}: '{text}' is not a number") from exc
+            raise DesignError(f"--set {item}: expected a number, or true or false, got"
+                              f" '{text}'") from exc
     return out
 
 

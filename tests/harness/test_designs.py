@@ -123,6 +123,9 @@ def test_set_overrides(unit):
         parse_overrides(unit, ["source_mode=0.5"])
     with pytest.raises(DesignError, match="'bandstop': expected true or false"):
         parse_overrides(unit, ["bandstop=0.5"])
+    with pytest.raises(DesignError, match="--set coupled=yes: expected a number, or true or"
+                       " false, got 'yes'"):
+        parse_overrides(unit, ["coupled=yes"])
 
 
 @pytest.mark.parametrize(("items", "base", "expected"), [
