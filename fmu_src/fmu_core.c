@@ -509,6 +509,12 @@ static double time_tolerance(double t) {
     return MODEL_GRID_TOLERANCE * MODEL_STEP_SIZE + MODEL_TIME_TOLERANCE * fabs(t);
 }
 
+/* Whether a step ending at `end` passes a defined stop time by more than the tolerance there
+ * (masters round their last point). */
+static int past_stop(const fmu_state *s, double end) {
+    return s->stop_defined && !(end <= s->stop_time + time_tolerance(s->stop_time));
+}
+
 /* How far before a grid point the FMU's own time may end and still reach it (s):
  * MODEL_GRID_TOLERANCE of a step plus four ulps of the master's time t. */
 static double grid_slack(double t) {
@@ -546,7 +552,7 @@ fmu_status fmu_do_step(fmu_instance *m, double t, double h) {
                          h, MODEL_MAX_STEP_SIZE, MODEL_MAX_STEP_SIZE / MODEL_STEP_SIZE);
     }
     end = t + h;
-    if (s->stop_defined && end > s->stop_time + time_tolerance(s->stop_time)) {
+    if (past_stop(s, end)) {
         return fmu_error(m, "the step would end at %.17g s, past stopTime = %.17g s", end,
                          s->stop_time);
     }
@@ -841,7 +847,7 @@ static fmu_status check_restored(const fmu_instance *m, const fmu_state *s) {
     }
     if (!isfinite(s->start_time) || !isfinite(s->end_time) ||
         (s->stop_defined && !(s->stop_time >= s->start_time)) ||
-        (s->stop_defined && !(s->end_time <= s->stop_time + time_tolerance(s->stop_time))) ||
+        past_stop(s, s->end_time) ||
         !(s->end_time >= s->start_time - time_tolerance(s->start_time)) ||
         (s->mode != FMU_ERROR_MODE &&
          !(s->since_grid >= -grid_slack(fmax(fabs(s->start_time), fabs(s->end_time))) &&

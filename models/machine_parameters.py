@@ -96,19 +96,21 @@ def spring_ranges(machine: Machine) -> dict[str, tuple[float, float]]:
     return out
 
 
-def _spring_range(machine: Machine, name: str, value: float) -> tuple[float, float]:
+def _widened(ranges: dict[str, tuple[float, float]], name: str,
+             value: float) -> tuple[float, float]:
     """``name``'s range of :func:`spring_ranges`, widened to the file's own ``value`` (a unit
     never declares its start value out of range)."""
-    low, high = spring_ranges(machine)[name]
+    low, high = ranges[name]
     return low, max(high, value)
 
 
 def _base(machine: Machine) -> list[Variable]:
+    ranges = spring_ranges(machine)
     return [
         _par("k_b", "base pitch stiffness of the ground under the tracks", machine.base.k_b,
-             "N.m/rad", *_spring_range(machine, "k_b", machine.base.k_b)),
+             "N.m/rad", *_widened(ranges, "k_b", machine.base.k_b)),
         _par("c_b", "base pitch damping of the ground under the tracks", machine.base.c_b,
-             "N.m.s/rad", *_spring_range(machine, "c_b", machine.base.c_b)),
+             "N.m.s/rad", *_widened(ranges, "c_b", machine.base.c_b)),
     ]
 
 
@@ -135,14 +137,15 @@ def _hydraulics(machine: Machine) -> list[Variable]:
     from models.plant.hydraulics import actuators
 
     hyd = actuators(machine)
+    ranges = spring_ranges(machine)
     out = []
     for j in range(2, machine.n + 1):
         k, name = j - 2, machine.links[j - 1].name
         out += [
             _par(f"k_h[{j}]", f"{name}: oil-column stiffness at the joint", hyd.stiffness[k],
-                 "N.m/rad", *_spring_range(machine, f"k_h[{j}]", hyd.stiffness[k])),
+                 "N.m/rad", *_widened(ranges, f"k_h[{j}]", hyd.stiffness[k])),
             _par(f"c_h[{j}]", f"{name}: oil-column damping at the joint", hyd.damping[k],
-                 "N.m.s/rad", *_spring_range(machine, f"c_h[{j}]", hyd.damping[k])),
+                 "N.m.s/rad", *_widened(ranges, f"c_h[{j}]", hyd.damping[k])),
             _par(f"tau_relief[{j}]", f"{name}: relief-pressure torque limit",
                  hyd.relief_torque[k], "N.m", 1e-6, 1e12),
             _par(f"valve_lag[{j}]", f"{name}: valve time constant", hyd.valve_lag[k], "s",

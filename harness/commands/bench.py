@@ -133,8 +133,6 @@ def cases_of(args: argparse.Namespace) -> list[Case]:
     unknown = [d for d in chosen if d not in designs]
     if unknown:
         raise unknown_design(args.designs, unknown[0], designs)
-    if NAIVE not in designs:
-        raise SweepError(f"{args.designs}: needs a '{NAIVE}' design (the load reference)")
     chosen = list(dict.fromkeys([NAIVE, *chosen]))
     conditionings = _conditionings(args.conditioning, unit)
     check_designs(scenarios, args.designs, chosen, conditionings)

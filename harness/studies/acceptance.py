@@ -222,10 +222,6 @@ def check_accept_designs(limits: list[Limit], designs_file: str | Path,
     scenario's machine at the run's conditioning before anything runs: a design that cannot
     run is a configuration error, not a failed limit."""
     scenarios = {lim.scenario: load_scenario(lim.scenario) for lim in limits}
-    unit = unit_model("SalientSeat", next(iter(scenarios.values())).machine)
-    if NAIVE not in load_designs(unit, designs_file):
-        raise AcceptanceError(f"{designs_file}: needs a '{NAIVE}' design (every limit's load"
-                              " reference)")
     names = [NAIVE, *dict.fromkeys(lim.design for lim in limits)]
     check_designs(scenarios, designs_file, names, [conditioning])
 

@@ -218,7 +218,8 @@ def check_designs(scenarios: dict[str, Scenario], designs_file: str | Path,
     """Every design of ``names`` and every conditioning checked against the seat unit of every
     scenario's machine, before anything runs: a design that cannot run on one of them would
     fail its cases there and be ranked over fewer cases than the others. The error names the
-    scenario and its machine."""
+    scenario and its machine. ``naive`` among ``names`` must be in the file (the load
+    reference)."""
     names, conditionings = list(names), list(conditionings)
     checked: set[Any] = set()
     for name, scenario in scenarios.items():
@@ -227,6 +228,8 @@ def check_designs(scenarios: dict[str, Scenario], designs_file: str | Path,
         checked.add(scenario.machine)
         unit = unit_model("SalientSeat", scenario.machine)
         designs = load_designs(unit, designs_file)
+        if NAIVE in names and NAIVE not in designs:
+            raise SweepError(f"{designs_file}: needs a '{NAIVE}' design (the load reference)")
         try:
             for edges in conditionings:
                 check_conditioning(edges, unit, f"conditioning {conditioning_label(edges)}")
@@ -245,7 +248,7 @@ def case_settings(case: Case, scenario: Scenario, designs_file: str | Path) -> d
     """The design's parameters with the benchmark's conditioning on top."""
     designs = load_designs(unit_model("SalientSeat", scenario.machine), designs_file)
     if case.design not in designs:
-        raise SweepError(f"{designs_file}: no design named '{case.design}'")
+        raise unknown_design(designs_file, case.design, designs)
     return designs[case.design].parameters_under(conditioning_parameters(case.conditioning))
 
 

@@ -70,7 +70,6 @@ from models.mechanics.chain import ChainParameters, joint_positions, rotation, t
 from models.mechanics.decomposition import decomposition_expressions
 from models.plant.hydraulics import (
     actuator_torque,
-    actuators,
     inverse_saturation,
     relief_flow,
     valve_rate,
@@ -169,31 +168,26 @@ def _spring_field(machine: Machine, name: str) -> str:
     return f"[hydraulics] {key}, entry {j - 1} ({machine.links[j - 1].name}, the plant's {name})"
 
 
-def _check_springs(machine: Machine) -> None:
-    """A :class:`MachineFileError` for a machine whose own spring or damper is beyond
+def _check_springs(machine: Machine, variables: list[Variable]) -> None:
+    """A :class:`MachineFileError` for a machine whose own spring or damper (the start value of
+    its variable among ``variables``) is beyond
     :func:`~models.machine_parameters.spring_ranges`: the plant's sub-step would not resolve
     it."""
-    values = {"k_b": (machine.base.k_b, "N.m/rad"), "c_b": (machine.base.c_b, "N.m.s/rad")}
-    if machine.n > 1:
-        hydraulics = actuators(machine)
-        for j in range(2, machine.n + 1):
-            values[f"k_h[{j}]"] = (hydraulics.stiffness[j - 2], "N.m/rad")
-            values[f"c_h[{j}]"] = (hydraulics.damping[j - 2], "N.m.s/rad")
-    for name, (low, high) in spring_ranges(machine).items():
-        value, unit = values[name]
-        if not low <= value <= high:
+    ranges = spring_ranges(machine)
+    for v in variables:
+        if v.name in ranges and not ranges[v.name][0] <= v.start <= ranges[v.name][1]:
             raise MachineFileError(
-                f"{machine.source}: {_spring_field(machine, name)} = {value:g} {unit} is beyond"
-                f" what the plant's fixed sub-step resolves: expected at most {high:g}"
-                f" ({FASTEST_MODE_HZ:g} Hz for that link alone)")
+                f"{machine.source}: {_spring_field(machine, v.name)} = {v.start:g} {v.unit} is"
+                f" beyond what the plant's fixed sub-step resolves: expected at most"
+                f" {ranges[v.name][1]:g} ({FASTEST_MODE_HZ:g} Hz for that link alone)")
 
 
 def _declare_parameters(machine: Machine) -> _Table:
     n = machine.n
     names = _joint_names(machine)
-    _check_springs(machine)
     out = list(machine_variables(machine, ("chain", "base", "base_rest", "tracks", "hydraulics",
                                            "bucket")))
+    _check_springs(machine, out)
 
     def add(name: str, start: float, unit: str | None, description: str,
             limits: tuple[float, float] | None = None, type_: VarType = "Real") -> None:

@@ -339,8 +339,9 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
     gains = K["noise_gains"]
     noise_spread = variance * (k0 * k0 * gains[0] + c0 * c0 * gains[2])
 
-    phi = torques / (k0 * PRIOR_TILT)
-    error = y_f / (k0 * PRIOR_TILT) - ca.dot(phi, theta_est)
+    torque_unit = k0 * PRIOR_TILT
+    phi = torques / torque_unit
+    error = y_f / torque_unit - ca.dot(phi, theta_est)
     P_phi = cov @ phi
     gain = P_phi / (forget + ca.dot(phi, P_phi))
     theta_new = theta_est + gain * error
