@@ -1,4 +1,4 @@
-"""The best any estimator of the ground can do from the seat's gyro: the Cramér–Rao bound.
+"""The best any estimator of the ground can do from the seat's sensors: the Cramér–Rao bound.
 
 The unit identifies ``k_b`` and ``c_b`` from the base's rocking (models/README.md §4.3). How
 well the rocking of a run can tell them at all is a property of the run and the sensor, not of
@@ -33,6 +33,18 @@ constant offset of the reading needs no nuisance of its own: in the reading's sm
 it is the rest moment's column (a constant tilt), and with both free the two nearly equal
 columns hand the bound to the reading's second-order terms (a quarter apart on the test's
 record with its exact and its small-angle partials).
+
+The drive, too, is known only as the bucket force estimate knows it: its white noise reaches
+``d`` through the force's lever about the pivot (:func:`force_lever`), rocks the base and, since
+the inclinometer reads the acceleration the drive sets, sits in that sensor's reading of the
+same sample. Given the drive's error per sample, the readings' noise is then the sensors' own
+plus the base's response to that error, Gaussian with a covariance ``Σ`` that depends on the
+ground. Its information has two parts: ``Jᵀ Σ⁻¹ J`` of the known drive's sensitivities, whitened
+by the innovations of a Kalman filter on that noise model (:func:`whitened_information`; the
+filter carries the cross-covariance of the state's and the reading's noise, the same draw), and
+what the noise's own spectrum tells of the ground (:func:`spectral_information`, Whittle's sum
+over the spell's frequencies on the spell's mean pose). The encoders' noise in the model's
+coupling torques is left out.
 """
 
 from __future__ import annotations
@@ -43,6 +55,7 @@ import numpy as np
 from scipy import linalg
 
 from harness.runs import Run
+from models.machine import Machine
 from models.mechanics.decomposition import decompose
 
 #: The least share of the whole track length on the ground that counts as full contact.
@@ -140,32 +153,158 @@ def pendulum_gains(theta: np.ndarray, omega: np.ndarray, alpha: np.ndarray,
                             gain(np.full_like(theta, -r_y), np.full_like(theta, r_x))])
 
 
+def step_matrices(inertia: float, c_b: float, k_b: float, h: float) -> tuple[np.ndarray,
+                                                                          np.ndarray]:
+    """The base's state transition over one step and the gain of a drive held over it."""
+    augmented = np.zeros((3, 3))
+    augmented[:2, :] = h * np.array([[0.0, 1.0, 0.0], [-k_b / inertia, -c_b / inertia,
+                                                        1.0 / inertia]])
+    step = linalg.expm(augmented)
+    return step[:2, :2], step[:2, 2]
+
+
+@dataclass(frozen=True)
+class Readings:
+    """How the sensors read the base at each sample: ``rows[i] @ (θ, θ̇)`` plus ``feed[i]``
+    times the drive's error (the inclinometer reads the acceleration, which the drive sets at
+    once), and each sensor's own noise (standard deviations per sample)."""
+
+    rows: np.ndarray
+    feed: np.ndarray
+    sigma: np.ndarray
+
+
+def readings(inertia: np.ndarray, k_b: float, c_b: float, sigma: float,
+             inclinometer: Inclinometer | None, gains: np.ndarray | None) -> Readings:
+    """The gyro's (and, given the pendulum's ``gains`` along the record, the inclinometer's)
+    reading of the base's tilt and rate, the acceleration replaced by the base's equation."""
+    n = inertia.size
+    gyro = np.tile([0.0, 1.0], (n, 1))
+    if inclinometer is None or gains is None:
+        return Readings(gyro[:, None, :], np.zeros((n, 1)), np.array([sigma]))
+    pendulum = np.column_stack([gains[:, 0] - gains[:, 2] * k_b / inertia,
+                                gains[:, 1] - gains[:, 2] * c_b / inertia])
+    return Readings(np.stack([gyro, pendulum], axis=1),
+                    np.column_stack([np.zeros(n), -gains[:, 2] / inertia]),
+                    np.array([sigma, inclinometer.sigma]))
+
+
+def whitened_information(measured: np.ndarray, inertia: np.ndarray, k_b: float, c_b: float,
+                         read: Readings, drive_sigma: np.ndarray, h: float) -> np.ndarray:
+    """``Jᵀ Σ⁻¹ J`` for the sensitivities ``measured`` (samples × sensors × columns) when the
+    noise of the readings ``Σ`` is the sensors' own plus the base's response to the drive's
+    error (white, ``drive_sigma`` per sample, held over its step): the innovations of a
+    Kalman filter on that noise model whiten the columns. The drive's error drives the state
+    and enters the inclinometer's reading of the same sample, so the filter carries the
+    cross-covariance of the two. Its state starts known at the spell's start, where the
+    initial state's own nuisance columns take over."""
+    columns = measured.shape[2]
+    estimate = np.zeros((2, columns))
+    covariance = np.zeros((2, 2))
+    information = np.zeros((columns, columns))
+    own = np.diag(read.sigma**2)
+    held = None
+    for i, m in enumerate(inertia):
+        if m != held:
+            transition, gain = step_matrices(m, c_b, k_b, h)
+            held = m
+        rows, feed, variance = read.rows[i], read.feed[i], drive_sigma[i] ** 2
+        innovation_cov = rows @ covariance @ rows.T + own + variance * np.outer(feed, feed)
+        innovation = measured[i] - rows @ estimate
+        information += innovation.T @ np.linalg.solve(innovation_cov, innovation)
+        cross = -variance * np.outer(gain, feed)
+        kalman = np.linalg.solve(innovation_cov, (transition @ covariance @ rows.T + cross).T).T
+        estimate = transition @ estimate + kalman @ innovation
+        covariance = transition @ covariance @ transition.T + variance * np.outer(gain, gain) \
+            - kalman @ innovation_cov @ kalman.T
+    return information
+
+
+def noise_spectra(inertia: float, k_b: float, c_b: float, read_rows: np.ndarray,
+                  read_feed: np.ndarray, sigma: np.ndarray, drive_sigma: float,
+                  frequencies: np.ndarray, h: float) -> np.ndarray:
+    """The readings' noise's spectral density matrices (frequencies × sensors × sensors) at
+    the normalised ``frequencies`` (rad per sample) on a pose held still: the sensors' own
+    white noise plus the base's response to the drive's error."""
+    transition, gain = step_matrices(inertia, c_b, k_b, h)
+    z = np.exp(1j * frequencies)[:, None, None]
+    resolvent = np.linalg.inv(z * np.eye(2) - transition)
+    response = read_rows @ resolvent @ (-gain) + read_feed
+    return drive_sigma**2 * response[:, :, None] * response[:, None, :].conj() \
+        + np.diag(sigma**2)
+
+
+def spectral_information(samples: int, inertia: float, k_b: float, c_b: float,
+                         read_rows, read_feed, sigma: np.ndarray, drive_sigma: float,
+                         h: float, pendulum_gains_mean: np.ndarray | None) -> np.ndarray:
+    """What the noise's own spectrum tells of ``(ln k_b, ln c_b)`` over ``samples`` samples
+    (Whittle's approximation: the sum over the record's positive frequencies of
+    ``tr(S⁻¹ ∂S S⁻¹ ∂S)``): the drive's error rocks the base at its mode, whose width is the
+    damping, whatever the drive's known part does. The pose held at the spell's mean."""
+    frequencies = 2.0 * np.pi * np.arange(1, (samples + 1) // 2) / samples
+    step = 1e-4
+
+    def spectra(log_k: float, log_c: float) -> np.ndarray:
+        k, c = k_b * np.exp(log_k), c_b * np.exp(log_c)
+        rows = read_rows
+        if pendulum_gains_mean is not None:
+            g = pendulum_gains_mean
+            rows = np.array([[0.0, 1.0], [g[0] - g[2] * k / inertia, g[1] - g[2] * c / inertia]])
+        return noise_spectra(inertia, k, c, rows, read_feed, sigma, drive_sigma, frequencies,
+                             h)
+
+    density = spectra(0.0, 0.0)
+    slopes = [(spectra(step, 0.0) - spectra(-step, 0.0)) / (2 * step),
+              (spectra(0.0, step) - spectra(0.0, -step)) / (2 * step)]
+    weighted = [np.linalg.solve(density, slope) for slope in slopes]
+    return np.array([[np.einsum("fij,fji->", a, b).real for b in weighted] for a in weighted])
+
+
 def spell_information(inertia: np.ndarray, theta: np.ndarray, omega: np.ndarray, k_b: float,
                       c_b: float, sigma: float, h: float, inclinometer: Inclinometer | None = None,
-                      alpha: np.ndarray | None = None) -> np.ndarray:
+                      alpha: np.ndarray | None = None,
+                      drive_sigma: np.ndarray | None = None) -> np.ndarray:
     """The Fisher information of ``(ln k_b, ln c_b)`` from one spell of full contact (module
     docstring), its initial state and the rest moment left free; with an ``inclinometer`` (and
-    the spell's acceleration ``alpha``) from both sensors."""
+    the spell's acceleration ``alpha``) from both sensors; with ``drive_sigma`` (the driving
+    torque's error per sample, white) for a drive known only as the force estimate knows it."""
     n = theta.size
     drives = np.column_stack([-k_b * (theta - theta[0]), -c_b * omega, np.zeros(n),
                               np.zeros(n), np.ones(n)])
     starts = np.array([[0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0, 0.0]])
     motion = response_motion(inertia, c_b, k_b, drives, starts, h)
-    columns = motion.rates / sigma
+    measured = [motion.rates]
+    gains = None
     if inclinometer is not None:
         if alpha is None:
             raise ValueError("the inclinometer's sensitivities need the spell's acceleration")
         gains = pendulum_gains(theta, omega, alpha, inclinometer)
-        reading = (gains[:, :1] * motion.positions + gains[:, 1:2] * motion.rates
-                   + gains[:, 2:] * motion.accelerations) / inclinometer.sigma
-        columns = np.vstack([columns, reading])
-    scale = np.linalg.norm(columns, axis=0)
-    scale[scale == 0.0] = 1.0
-    unit = columns / scale
-    information = unit.T @ unit
-    own, cross, nuisance = information[:2, :2], information[:2, 2:], information[2:, 2:]
+        measured.append(gains[:, :1] * motion.positions + gains[:, 1:2] * motion.rates
+                        + gains[:, 2:] * motion.accelerations)
+    read = readings(inertia, k_b, c_b, sigma, inclinometer, gains)
+    measured = np.stack(measured, axis=1)
+    if drive_sigma is None or not np.any(drive_sigma):
+        columns = (measured / read.sigma[None, :, None]).reshape(-1, measured.shape[2])
+        scale = np.linalg.norm(columns, axis=0)
+        scale[scale == 0.0] = 1.0
+        unit = columns / scale
+        unit = unit.T @ unit
+        spectral = np.zeros((2, 2))
+    else:
+        information = whitened_information(measured, inertia, k_b, c_b, read, drive_sigma, h)
+        scale = np.sqrt(np.diag(information))
+        scale[scale == 0.0] = 1.0
+        unit = information / np.outer(scale, scale)
+        mean_inertia = float(np.mean(inertia))
+        mean_gains = None if gains is None else gains.mean(axis=0)
+        mean_read = readings(np.array([mean_inertia]), k_b, c_b, sigma, inclinometer,
+                             None if gains is None else mean_gains[None, :])
+        spectral = spectral_information(n, mean_inertia, k_b, c_b, mean_read.rows[0],
+                                        mean_read.feed[0], read.sigma,
+                                        float(np.sqrt(np.mean(drive_sigma**2))), h, mean_gains)
+    own, cross, nuisance = unit[:2, :2], unit[:2, 2:], unit[2:, 2:]
     reduced = own - cross @ np.linalg.pinv(nuisance) @ cross.T
-    return reduced * np.outer(scale[:2], scale[:2])
+    return reduced * np.outer(scale[:2], scale[:2]) + spectral
 
 
 def full_contact_spells(contact: np.ndarray, h: float) -> list[tuple[int, int]]:
@@ -180,27 +319,42 @@ def full_contact_spells(contact: np.ndarray, h: float) -> list[tuple[int, int]]:
 def bound_from_spells(spells: list[tuple[int, int]], inertia: np.ndarray, theta: np.ndarray,
                       omega: np.ndarray, k_b: float, c_b: float, sigma: float,
                       h: float, inclinometer: Inclinometer | None = None,
-                      alpha: np.ndarray | None = None) -> GroundBound:
+                      alpha: np.ndarray | None = None,
+                      drive_sigma: np.ndarray | None = None) -> GroundBound:
     """The bound (module docstring) over the given spells of a record sampled every ``h``,
     from the gyro alone or, with an ``inclinometer`` and the record's acceleration ``alpha``,
-    from both sensors."""
+    from both sensors; with the driving torque's error per sample ``drive_sigma``, for a drive
+    known as the force estimate knows it."""
     information = np.zeros((2, 2))
     for a, b in spells:
         information += spell_information(
             inertia[a:b], theta[a:b], omega[a:b], k_b, c_b, sigma, h, inclinometer,
-            None if alpha is None else alpha[a:b])
+            None if alpha is None else alpha[a:b],
+            None if drive_sigma is None else drive_sigma[a:b])
     covariance = np.linalg.inv(information)
     return GroundBound(k_b=float(np.sqrt(covariance[0, 0])),
                        c_b=float(np.sqrt(covariance[1, 1])), spells=len(spells),
                        seconds=sum(b - a for a, b in spells) * h)
 
 
+def force_lever(machine: Machine, q: np.ndarray) -> np.ndarray:
+    """The length of the bucket force's lever about the base's pivot at each pose (m): the
+    driving torque's error per newton of the force estimate's error, whatever its direction."""
+    zero = np.zeros_like(q)
+    arms = [decompose(machine, q, zero, zero, np.tile(unit, (q.shape[0], 1))).tau_ex[:, 0]
+            for unit in ((1.0, 0.0), (0.0, 1.0))]
+    return np.hypot(*arms)
+
+
 def ground_bound(run: Run, k_b: float, c_b: float, sigma: float,
-                 inclinometer_sigma: float | None = None) -> GroundBound:
+                 inclinometer_sigma: float | None = None,
+                 force_sigma: float | None = None) -> GroundBound:
     """The bound over a plant run's spells of full contact, on the site's ground ``k_b``,
     ``c_b`` (the plant's), for a gyro of noise ``sigma`` (rad/s per sample) and, given its
     noise ``inclinometer_sigma`` (rad per sample), the plant's inclinometer at the seat point
-    too; the base's motion, the tracks' contact and the pose's inertia from the run's truth."""
+    too; given ``force_sigma`` (N per sample and axis), for a driving torque that carries the
+    bucket force estimate's white noise through its lever; the base's motion, the tracks'
+    contact and the pose's inertia from the run's truth."""
     signals = run.signals
     n = run.machine.n
     q, dq, ddq = (signals[[f"true_{name}{i}" for i in range(1, n + 1)]].to_numpy(dtype=float)
@@ -212,5 +366,6 @@ def ground_bound(run: Run, k_b: float, c_b: float, sigma: float,
     inclinometer = (None if inclinometer_sigma is None else
                     Inclinometer(run.machine.seat.point, inclinometer_sigma,
                                  run.machine.gravity))
+    drive_sigma = None if force_sigma is None else force_sigma * force_lever(run.machine, q)
     return bound_from_spells(spells, inertia, q[:, 0], dq[:, 0], k_b, c_b, sigma, h,
-                             inclinometer, ddq[:, 0])
+                             inclinometer, ddq[:, 0], drive_sigma)

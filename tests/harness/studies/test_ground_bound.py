@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import integrate, optimize
+from scipy import integrate, optimize, signal
 
 from harness.scenario import load_scenario
 from harness.simulation.direct import run_plant
@@ -22,11 +22,16 @@ from harness.studies.ground_bound import (
     FULL_CONTACT,
     Inclinometer,
     bound_from_spells,
+    force_lever,
     full_contact_spells,
     ground_bound,
+    pendulum_gains,
     pendulum_reading,
+    readings,
     response_motion,
     response_rates,
+    spectral_information,
+    whitened_information,
 )
 from tests.helpers.kinematics import geometric_model
 
@@ -191,3 +196,115 @@ def test_a_plant_run_s_bound_is_that_of_its_truth_on_full_contact():
     noisier = ground_bound(run, k_b, c_b, 2.0 * SIGMA)
     assert (noisier.k_b, noisier.c_b) == pytest.approx((2.0 * got.k_b, 2.0 * got.c_b),
                                                        rel=1e-12)
+
+
+DRIVE_SIGMA = 1.5e3  # the shipped force estimate's 250 N through a 6 m lever (N·m)
+
+
+def noise_response(inertia: np.ndarray, gains: np.ndarray, start: int) -> np.ndarray:
+    """Both sensors' readings (samples × 2) of a base at rest until a unit error of the drive
+    at sample ``start``, held over its step: by scipy's zero-order-hold discretisation of
+    ``M θ̈ + c θ̇ + k θ = −e``, the pendulum reading ``g_θ θ + g_ω θ̇ + g_α θ̈`` with the
+    acceleration from that equation (so the error reaches it at once)."""
+    n = inertia.size
+    out = np.zeros((n, 2))
+    state = np.zeros(2)
+    for i in range(start, n):
+        error = 1.0 if i == start else 0.0
+        m = inertia[i]
+        alpha = (-error - C_B * state[1] - K_B * state[0]) / m
+        out[i] = [state[1], gains[i] @ np.r_[state, alpha]]
+        a = np.array([[0.0, 1.0], [-K_B / m, -C_B / m]])
+        ad, bd, *_ = signal.cont2discrete((a, np.array([[0.0], [1.0 / m]]), np.eye(2),
+                                           np.zeros((2, 1))), H, method="zoh")
+        state = ad @ state + bd[:, 0] * (-error)
+    return out
+
+
+def sensitivities(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The readings' sensitivities to ``(k_b, c_b)``, the initial state and the rest moment on
+    a rocking record (samples × 2 sensors × 5 columns), and the pendulum's gains along it."""
+    n = inertia.size
+    t = np.arange(n) * H
+    d = 2e3 * np.sin(2 * np.pi * 0.7 * t) + 8e2 * np.sin(2 * np.pi * 2.3 * t + 1.0)
+    base = response_motion(inertia, C_B, K_B, -d[:, None], np.zeros((2, 1)), H)
+    theta, omega, alpha = (x[:, 0] for x in (base.positions, base.rates, base.accelerations))
+    gains = pendulum_gains(theta, omega, alpha, PENDULUM)
+    drives = np.column_stack([-K_B * (theta - theta[0]), -C_B * omega, np.zeros(n),
+                              np.zeros(n), np.ones(n)])
+    starts = np.array([[0.0, 0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0, 0.0]])
+    motion = response_motion(inertia, C_B, K_B, drives, starts, H)
+    read = gains[:, :1] * motion.positions + gains[:, 1:2] * motion.rates \
+        + gains[:, 2:] * motion.accelerations
+    return np.stack([motion.rates, read], axis=1), gains
+
+
+def test_a_noisy_drive_s_whitening_is_the_inverse_of_the_readings_covariance():
+    """The drive known only as the force estimate knows it (white error, 1.5 kN·m per sample,
+    growing by half halfway), on a record whose pose changes the inertia by a fifth halfway:
+    the Kalman filter's whitened information ``Jᵀ Σ⁻¹ J`` is that of the readings' covariance
+    built sample by sample from the noise's responses (scipy's discretisation, the error in the
+    pendulum's reading of its own sample) and inverted densely, to 1e-9."""
+    n = 300
+    inertia = np.where(np.arange(n) < n // 2, INERTIA, 1.2 * INERTIA)
+    measured, gains = sensitivities(inertia)
+    drive_sigma = np.where(np.arange(n) < n // 2, DRIVE_SIGMA, 1.5 * DRIVE_SIGMA)
+    read = readings(inertia, K_B, C_B, SIGMA, PENDULUM, gains)
+    got = whitened_information(measured, inertia, K_B, C_B, read, drive_sigma, H)
+    responses = np.column_stack([noise_response(inertia, gains, j).ravel() for j in range(n)])
+    covariance = (responses * drive_sigma**2) @ responses.T \
+        + np.diag(np.tile([SIGMA**2, PENDULUM.sigma**2], n))
+    stacked = measured.reshape(2 * n, -1)
+    expected = stacked.T @ np.linalg.solve(covariance, stacked)
+    assert np.max(np.abs(got - expected)) <= 1e-9 * np.max(np.abs(expected))
+
+
+def test_the_noise_s_spectral_information_is_the_gaussian_one_of_a_long_record():
+    """What the drive's error tells through the spectrum of the base's rocking (Whittle's sum)
+    is, on a 6 s record, the exact information ``½ tr(Σ⁻¹ ∂Σ Σ⁻¹ ∂Σ)`` of the readings'
+    Gaussian covariance (built from the noise's responses, differentiated numerically) to
+    within 15 % for both parameters: the two approach each other as the record grows (at 3 s
+    they are 30 % apart for ``k_b``); the exact one is the smaller (its record starts at rest)."""
+    n = 1200
+    gains_mean = np.array([1.0, 0.0, -PENDULUM.point[1] / PENDULUM.gravity])
+    inertia = np.full(n, INERTIA)
+
+    def covariance(k_b: float, c_b: float) -> np.ndarray:
+        global K_B, C_B
+        saved = K_B, C_B
+        K_B, C_B = k_b, c_b
+        try:
+            gains = np.tile(gains_mean, (n, 1))
+            first = noise_response(inertia, gains, 0)
+        finally:
+            K_B, C_B = saved
+        responses = np.zeros((2 * n, n))
+        for j in range(n):
+            responses[2 * j:, j] = first[:n - j].ravel()
+        return DRIVE_SIGMA**2 * responses @ responses.T \
+            + np.diag(np.tile([SIGMA**2, PENDULUM.sigma**2], n))
+
+    step = 1e-4
+    density = covariance(K_B, C_B)
+    slopes = [(covariance(K_B * np.exp(step), C_B) - covariance(K_B * np.exp(-step), C_B))
+              / (2 * step),
+              (covariance(K_B, C_B * np.exp(step)) - covariance(K_B, C_B * np.exp(-step)))
+              / (2 * step)]
+    weighted = [np.linalg.solve(density, slope) for slope in slopes]
+    exact = np.array([[0.5 * np.sum(a * b.T) for b in weighted] for a in weighted])
+    read = readings(inertia[:1], K_B, C_B, SIGMA, PENDULUM, gains_mean[None, :])
+    whittle = spectral_information(n, INERTIA, K_B, C_B, read.rows[0], read.feed[0],
+                                   read.sigma, DRIVE_SIGMA, H, gains_mean)
+    assert np.diag(whittle) == pytest.approx(np.diag(exact), rel=0.15)
+    assert np.all(np.diag(exact) < np.diag(whittle))
+
+
+def test_the_force_s_lever_is_the_bucket_tip_s_reach_from_the_pivot():
+    """The driving torque's error per newton of the force estimate's: the length of the bucket
+    tip's geometric Jacobian column for joint 1 (``ẑ × (p_tip − p_1)``, the tip's distance
+    from the base's pivot), over poses drawn across the joints' ranges, to 1e-9."""
+    machine = load_scenario("paper_cycle").machine
+    rng = np.random.default_rng(5)
+    q = rng.uniform(machine.q_min, machine.q_max, (12, machine.n))
+    expected = [np.linalg.norm(geometric_model(machine, pose)[1][:, 0]) for pose in q]
+    assert force_lever(machine, q) == pytest.approx(expected, rel=1e-9)
