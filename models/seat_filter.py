@@ -85,6 +85,7 @@ from models.mechanics.decomposition import decomposition_expressions, source_nam
 from models.sampling import STEP_SIZE
 from models.seat import base_pitch, identification
 from models.seat import coupled as coupled_model
+from models.seat.pendulum_form import PendulumSignals
 from models.sensor_terminals import sensor_terminals
 from models.vector_layout import VectorLayout, VectorView
 
@@ -571,6 +572,9 @@ class Conditioned:
     omega: ca.SX
     """The IMU's pitch rate."""
     alpha_imu: ca.SX
+    reading: ca.SX
+    """The inclinometer's conditioned reading (``q[0]`` before :func:`base_motion` puts the
+    base's pitch there)."""
     state: dict
     """Next values of the signal path's parts (:func:`signal_path_layout`), or, from
     :func:`signal_path`, of the state part that holds the path."""
@@ -621,7 +625,7 @@ def conditioning(aligned: list, clean: ca.SX, S: VectorView, sections: ca.SX, st
     w_win, w_hist = _history(S["w_hist"], started, [w_s], STENCIL - 1, [clean[n + 2]])
     a_imu_now = nine_point_causal(w_win[0], h)
     a_win, a_hist = _history(S["a_imu_hist"], started, [a_imu_now], STENCIL_DELAY, [0.0])
-    return Conditioned(q, dq, ddq, F, w_win[0][0], a_win[0][0], {
+    return Conditioned(q, dq, ddq, F, w_win[0][0], a_win[0][0], q[0], {
         "lowpass": ca.vertcat(*lowpass_next), "q_hist": q_hist, "dq_hist": dq_hist,
         "F_hist": F_hist, "w_hist": w_hist, "a_imu_hist": a_hist,
     })
@@ -670,6 +674,8 @@ class Decomposed:
     """Joint 1's 3n + 1 driving sources, in the order of ``source_names``."""
     M: ca.SX
     """The mass matrix (n × n)."""
+    M11_rates: ca.SX
+    """``(Ṁ₁₁, M̈₁₁)`` along the conditioned motion (the pendulum form's small terms)."""
 
 
 def decomposition(signals: Conditioned, P: VectorView, n: int) -> Decomposed:
@@ -678,8 +684,13 @@ def decomposition(signals: Conditioned, P: VectorView, n: int) -> Decomposed:
     chain = chain_vector(lambda name: P[name], n)
     symbols = ca.vertcat(e.q, e.dq, e.ddq, e.F, e.params.p)
     values = ca.vertcat(signals.q, signals.dq, signals.ddq, signals.F, chain)
-    tau, tau_ex, sources, M = ca.substitute([e.tau, e.tau_ex, e.sources, e.M], [symbols], [values])
-    return Decomposed(tau, tau_ex, sources, M)
+    inertia = e.M[0, 0]
+    slope = ca.jacobian(inertia, e.q)
+    rate = slope @ e.dq
+    accel = ca.jacobian(rate, e.q) @ e.dq + slope @ e.ddq
+    tau, tau_ex, sources, M, rates = ca.substitute(
+        [e.tau, e.tau_ex, e.sources, e.M, ca.vertcat(rate, accel)], [symbols], [values])
+    return Decomposed(tau, tau_ex, sources, M, rates)
 
 
 # ---------------------------------------------------------------- 3b. the ground
@@ -707,12 +718,17 @@ def ground(checks: Safety, signals: Conditioned, model: Decomposed, u: ca.SX, S:
     ``c["handover_delay"]`` ticks late, as late as that path's signals (:func:`_ticked_delay`).
     """
     fresh = ca.logic_not(checks.held)
+    moment = coupled_model.linear_ground_moment(model.tau[0], signals.F[1], P, n)
+    inertia = model.M[0, 0]
     measured = identification.BaseMeasurement(
-        theta=signals.q[0], omega=signals.omega,
-        moment=coupled_model.linear_ground_moment(model.tau[0], signals.F[1], P, n),
-        M11=model.M[0, 0], raw_rate=checks.clean[n + 2],
+        theta=signals.q[0], omega=signals.omega, moment=moment,
+        M11=inertia, raw_rate=checks.clean[n + 2],
         rate_second=checks.rate_second, rate_fresh=fresh, rate_spacing=checks.spacing,
-        rate_restart=ca.logic_and(S["rate_run"] < 0.5, fresh))
+        rate_restart=ca.logic_and(S["rate_run"] < 0.5, fresh),
+        pendulum=PendulumSignals(
+            reading=signals.reading, drive=moment - inertia * signals.ddq[0],
+            alpha=signals.ddq[0], M11=inertia, M11_rate=model.M11_rates[0],
+            M11_accel=model.M11_rates[1]))
     # an internal step that reuses its communication step's inputs repeats them by design
     imu_repeats = ca.logic_and(ca.logic_and(started, fresh), u[n + 2] == S["previous"][n + 2])
     inputs_good = ca.logic_and(checks.all_good, ca.logic_not(imu_repeats))

@@ -38,6 +38,13 @@ band's filters rest at the signals' current values, so a spell in which the equa
 hold (a lifted edge, a held input) leaves no transient in them: from rest at a sample where the
 equation holds, the filtered signals keep it.
 
+**The pendulum form** (``identify_pendulum``, default): once every input has been good and the
+tracks on the ground for :data:`PENDULUM_WAIT`, the samples come from the same equation as the
+inclinometer reads it (:mod:`models.seat.pendulum_form`): its reading and rate take the place
+of ``θ_f``, ``ω_f``, so the regressors hold no gyro noise, and those samples add nothing to the
+noise correction's information (below) but its forgetting. Before that, and while the estimate
+starts on a lifted edge, the form above.
+
 **When it learns.** A sample updates the estimate only when all of these hold, and otherwise
 ``ϑ`` and ``P`` stay exactly as they are (no forgetting either, so ``P`` never winds up):
 
@@ -95,7 +102,8 @@ from models.conditioning.online import (
 from models.fmu.step_model import Variable
 from models.fmu.step_model import parameter as _par
 from models.machine import Machine
-from models.seat import imu_noise
+from models.seat import imu_noise, pendulum_form
+from models.seat.pendulum_form import PendulumSignals
 from models.vector_layout import VectorLayout, VectorView
 
 #: The band-passed tilt (rad) one sample of which weighs as much as the prior: the relative
@@ -131,6 +139,10 @@ NOISE_SHARE_MAX = 0.5
 NOISE_EXCITATION = 2.25
 #: The least damping the regression is relative to, as a time times ``k_b`` (s).
 DAMPING_FLOOR_TIME = 1e-12
+#: Good input (s) after which the estimate learns from the pendulum form (before it, from the
+#: gyro's): the weighting's memory of a lifted or held spell has faded by then; the form's band
+#: restarts :data:`SETTLE_TIME` earlier.
+PENDULUM_WAIT = 1.0
 #: Default bounds as multiples of the machine file's ``k_b``, ``c_b``.
 BOUND_FACTORS = (0.1, 10.0)
 
@@ -141,7 +153,8 @@ def state_layout() -> VectorLayout:
     E[z²] of the filtered elastic and damping torques, the band's filters' states of θ, ω and
     y (high-pass, low-pass), the noise-corrected estimate, the noise's accumulated information
     (``N_φφ`` three entries, ``N_φy`` the stiffness's), the measured IMU noise variance and its
-    sample count, the last two new raw IMU rates."""
+    sample count, the last two new raw IMU rates, the pendulum form's weighting and its band's
+    filters (tilt, rate and ``y``)."""
     layout = VectorLayout()
     layout.add("theta", 2)
     layout.add("cov", 4)
@@ -153,6 +166,8 @@ def state_layout() -> VectorLayout:
     layout.add("noise_info", 4)
     layout.add("noise", 2)
     layout.add("rates", 2)
+    layout.add("pendulum", pendulum_form.STATE_SIZE)
+    layout.add("pendulum_band", 3 * 4)
     return layout
 
 
@@ -184,10 +199,14 @@ def identification_parameters(machine: Machine) -> tuple[Variable, ...]:
         _par("identify_settle_rate", "rate of change of the identified k_b (|d ln k_b/dt|,"
              " smoothed over 0.1 s) at which the coupled model hands the soil's part of the"
              " command wholly to w_ext times the IMU's acceleration, in proportion below it"
-             " (0: never)", 3.0, "1/s", lo=0, hi=1e6),
+             " (0: never)", 8.0, "1/s", lo=0, hi=1e6),
         _par("identify_noise_correction", "1 = take the IMU rate noise's pull out of the"
              " least squares (bias compensation with the noise variance the unit measures on"
              " the IMU rate)", 1, type_="Boolean"),
+        _par("identify_pendulum", "1 = fit the base's equation as the inclinometer reads it"
+             " (the pendulum's reading in place of the integrated IMU rate, from 1 s of good"
+             " input on full track contact); 0 = from the IMU's rate alone", 1,
+             type_="Boolean"),
         _par("k_b_min", "lower bound of the identified k_b", low * k_b, "N.m/rad", lo=1e-6,
              hi=1e15),
         _par("k_b_max", "upper bound of the identified k_b", high * k_b, "N.m/rad", lo=1e-6,
@@ -231,6 +250,8 @@ class BaseMeasurement:
     rate_restart: ca.SX
     """1 on the first new sample after a bad one (a glitch included): the rates kept start
     again from it."""
+    pendulum: PendulumSignals
+    """What the pendulum form reads (:mod:`models.seat.pendulum_form`)."""
 
 
 @dataclass(frozen=True)
@@ -276,6 +297,7 @@ def constants_layout() -> VectorLayout:
     layout.add("settle_rate", 1)
     layout.add("settle_on", 1)
     layout.add("noise_gains", 4)
+    layout.add("pendulum", pendulum_form.CONSTANTS_SIZE)
     return layout
 
 
@@ -305,6 +327,7 @@ def constants(P: VectorView, latency, h: float, lowpass_order, lowpass_corner,
         "noise_gains": imu_noise.noise_gains(
             lowpass_order, lowpass_corner, f_lag, band_highpass, band_lowpass,
             P["pitch_blend_time"], P["inclinometer[2]"], ca.fmax(P["gravity"], 1e-9), h),
+        "pendulum": pendulum_form.constants(P, h),
     })
 
 
@@ -339,9 +362,17 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
     gains = K["noise_gains"]
     noise_spread = variance * (k0 * k0 * gains[0] + c0 * c0 * gains[2])
 
+    equation = pendulum_form.pendulum_equation(S["pendulum"], base.pendulum, started,
+                                               K["pendulum"])
+    (tilt_p, rate_p, y_p), pendulum_band_next = _band_passed(
+        [equation.tilt, equation.rate, equation.y], S["pendulum_band"],
+        ca.logic_and(running, since_bad >= PENDULUM_WAIT - SETTLE_TIME), K["band"])
+    pendulum = ca.logic_and(ca.logic_and(P["identify_pendulum"] > 0.5, kern <= KERN_SHARE_MAX),
+                            since_bad >= PENDULUM_WAIT)
+
     torque_unit = k0 * PRIOR_TILT
-    phi = torques / torque_unit
-    error = y_f / torque_unit - ca.dot(phi, theta_est)
+    phi = ca.if_else(pendulum, ca.vertcat(k0 * tilt_p, c0 * rate_p), torques) / torque_unit
+    error = ca.if_else(pendulum, y_p, y_f) / torque_unit - ca.dot(phi, theta_est)
     P_phi = cov @ phi
     gain = P_phi / (forget + ca.dot(phi, P_phi))
     theta_new = theta_est + gain * error
@@ -360,6 +391,8 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
     learned = ca.if_else(learning, candidate, kept)
 
     info = noise_information(S["noise_info"], variance, gains, k0, c0, base.M11, forget)
+    # the pendulum form's regressors hold no gyro noise: its samples only forget
+    info = ca.if_else(pendulum, forget * S["noise_info"], info)
     info = ca.if_else(learning, info, S["noise_info"])
     corrected = noise_corrected(learned[0:2], ca.reshape(learned[2:6], 2, 2), info, bounds)
     correct = ca.logic_and(P["identify_noise_correction"] > 0.5,
@@ -376,7 +409,8 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
                          ca.if_else(base.rate_restart, ca.vertcat(base.raw_rate, base.raw_rate),
                                     ca.if_else(base.rate_fresh,
                                                ca.vertcat(base.raw_rate, S["rates"][0]),
-                                               S["rates"]))),
+                                               S["rates"])),
+                         equation.state, pendulum_band_next),
     )
 
 

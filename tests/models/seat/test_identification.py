@@ -48,14 +48,14 @@ def estimates(u: np.ndarray, overrides: dict | None = None) -> tuple[np.ndarray,
 
 
 #: Bounds on the estimates' relative error: after the dig (12 s) to the end of the cycle, and at
-#: its end (measured, ground 0.5× / 2×: k 1.8 % / 0.8 % and c 16 % / 12 % after the dig, k 0.5 %
-#: / 0.6 % and c 1.5 % / 0.6 % at the end). What they leave: the payload's couple, which the
-#: plant's force estimate leaves out (1 to 3 % of the base's equation during the carry), the
-#: damping torque's share of the equation, a fifth of the elastic one at the rocking mode, so
-#: that every error of the equation weighs five times on c_b, and the IMU noise's random part
-#: (its pull toward zero is corrected: the next tests).
-AFTER_DIG = {"k": 0.03, "c": 0.20}
-AT_END = {"k": 0.015, "c": 0.03}
+#: its end (measured, ground 0.5× / 2×: k 2.2 % / 1.6 % and c 4.8 % / 4.2 % after the dig, k
+#: 0.4 % / 0.6 % and c 2.9 % / 1.3 % at the end; from the gyro's form alone c was 16 % / 12 %
+#: after the dig). What they leave: the payload's couple, which the plant's force estimate
+#: leaves out (1 to 3 % of the base's equation during the carry), the damping torque's share of
+#: the equation, a fifth of the elastic one at the rocking mode, so that every error of the
+#: equation weighs five times on c_b, and the force estimate's noise in the drive.
+AFTER_DIG = {"k": 0.03, "c": 0.08}
+AT_END = {"k": 0.015, "c": 0.05}
 
 
 @pytest.mark.parametrize("factor", [0.5, 2.0])
@@ -72,13 +72,14 @@ def test_soft_and_hard_ground_are_found_within_one_dig_cycle(factor):
 
 def _stiffness_errors(seed: int, overrides: dict) -> list[float]:
     """k_b's relative error at the end of clay_hard_dig on the stiff ground (2×) with the noise
-    seed ``seed``, with the noise correction off and on."""
+    seed ``seed``, with the noise correction off and on, from the gyro's form of the base's
+    equation (the one whose regressors hold the IMU's noise)."""
     run = run_plant(load_scenario("clay_hard_dig"),
                     overrides={"k_b": 2.0 * K_FILE, "c_b": 2.0 * C_FILE, "seed": seed}
                     | overrides)
     u = run.signals[seat_input_columns(MACHINE.n)].to_numpy(dtype=float)
-    return [estimates(u, {"identify_noise_correction": on})[0][-1] / (2.0 * K_FILE) - 1.0
-            for on in (0, 1)]
+    return [estimates(u, {"identify_noise_correction": on, "identify_pendulum": 0})[0][-1]
+            / (2.0 * K_FILE) - 1.0 for on in (0, 1)]
 
 
 def test_the_noise_correction_takes_the_imu_noises_pull_out_of_the_stiffness():
@@ -101,7 +102,7 @@ def test_a_noisier_imu_raises_the_excitation_it_learns_from():
     alone then swings more than ``identify_min_torque``'s default, and only the threshold's
     share of the measured noise (2.25 times its swing) keeps it from learning (with that share
     at 0 the estimate runs off to 0.17–0.26 of k_b); on paper_cycle's stiff ground the same IMU
-    still learns the ground within 10 % (measured 3.8 %, 4.9 %)."""
+    still learns the ground within 10 % (measured 0.4 %, 1.6 %)."""
     k, c = estimates(_at_rest(imu_noise=4e-3, seconds=60.0))
     assert np.all(k == K_FILE) and np.all(c == C_FILE)
     run = run_plant(load_scenario("paper_cycle"),
@@ -115,9 +116,9 @@ def test_a_noisier_imu_raises_the_excitation_it_learns_from():
 def test_feel_on_an_identified_ground_is_the_feel_on_the_known_one(factor):
     """The soil's feel of the coupled design identifying the ground against the same design
     told the plant's ground in the first cycle, within the issue's 0.02 (measured 0.980 against
-    0.979 on 0.5×, 0.926 against 0.934 on 2×: on the stiff ground the first part of the dig,
+    0.979 on 0.5×, 0.922 against 0.934 on 2×: on the stiff ground the first part of the dig,
     before the estimate's first sample, runs on the file's values, half the ground's, and the
-    estimate's first jump hands the soil's part to the IMU for a moment; 0.901 without that
+    estimate's first jump hands the soil's part to the IMU for a moment; 0.897 without that
     hand-over; over a shift the gap closes, see the next test)."""
     run = ground_run(factor)
     u = run.signals[seat_input_columns(MACHINE.n)].to_numpy(dtype=float)
@@ -224,15 +225,16 @@ def test_a_glitch_of_the_imu_is_held_out(at):
     regressors for seconds (k_b ended at 0.28 of the truth), or the noise measurement (it never
     learnt). Its second difference is far beyond what the measured noise allows, so it is held
     like a bad sample (status bit 512 on that sample only) and the estimate ends as without
-    it, within 0.5 %."""
+    it, within 1 % (measured 0.002 % and 0.6 %: the held sample starts again the second of good
+    input that the pendulum form waits for)."""
     u = ground_record(2.0)
     glitched = u.copy()
     k_at = round(at * FS)
     glitched[k_at, 6] = 9.99
     seat = run_seat(MACHINE, glitched, DESIGN)
     clean_k, clean_c = estimates(u)
-    assert seat["k_b_est"].iloc[-1] == pytest.approx(clean_k[-1], rel=0.005)
-    assert seat["c_b_est"].iloc[-1] == pytest.approx(clean_c[-1], rel=0.005)
+    assert seat["k_b_est"].iloc[-1] == pytest.approx(clean_k[-1], rel=0.01)
+    assert seat["c_b_est"].iloc[-1] == pytest.approx(clean_c[-1], rel=0.01)
     flagged = np.flatnonzero(seat["status"].to_numpy().astype(int) & STATUS_GLITCH)
     assert flagged.tolist() == [k_at]
 
@@ -348,13 +350,14 @@ class SeatSlave:
         self.fmu.freeInstance()
 
 
-@pytest.mark.parametrize(("stride", "k_bound", "c_bound"), [(2, 0.03, 0.10), (4, 0.06, 0.20)])
+@pytest.mark.parametrize(("stride", "k_bound", "c_bound"), [(2, 0.03, 0.10), (4, 0.06, 0.12)])
 def test_a_master_stepping_slower_than_the_unit_still_teaches_it(stride, k_bound, c_bound):
     """An OEM master at 10 ms and 20 ms communication steps: the unit runs two or four internal
     steps on each step's inputs, which repeat by design, not as a frozen sensor would; the
-    estimate of paper_cycle's stiff ground still comes within the bounds (measured k 0.3 % and
-    c 0.3 % at 10 ms, 3.9 % and 15 % at 20 ms, where the master samples the rocking at 50 Hz;
-    the noise measured between new samples is scaled by the hold, so the correction holds). A
+    estimate of paper_cycle's stiff ground still comes within the bounds (measured k 0.7 % and
+    c 4.5 % at 10 ms, 1.3 % and 6.0 % at 20 ms, where the master samples the rocking at 50 Hz;
+    the pendulum form's regressors hold no gyro noise, and the gyro's form's noise measured
+    between new samples is scaled by the hold; that form alone ended c 15 % off at 20 ms). A
     frozen IMU on the slower master still freezes the estimate."""
     u = ground_record(2.0)
     names = [v.name for v in unit_model("SalientSeat", MACHINE).outputs]

@@ -1,0 +1,162 @@
+"""The base's equation as the inclinometer reads it (models/README.md §4.3, the pendulum form).
+
+The pendulum inclinometer at height ``r_y`` on link 1 reads ``p = θ − τ α`` (``τ = r_y/g``;
+the terms of second order are below 0.1 % of it, §4.4). Applying ``1 − τ s²`` to the base's
+equation ``M₁₁ α + c_b ω + k_b θ + b + d = 0`` puts the tilt and the rate wholly in the
+pendulum's reading:
+
+    k_b p + c_b ṗ + b = −(1 − τ s²)[d] − (1 − τ s²)[M₁₁ α]
+    (1 − τ s²)[M₁₁ α] = M₁₁ p̈ + τ M̈₁₁ α − 2τ (Ṁ₁₁ α)˙
+
+The gyro's rate then enters only through the small terms in ``Ṁ₁₁``, ``M̈₁₁``, so the regressors
+hold the inclinometer's noise (0.1 mrad) instead of the integrated gyro's, and nothing leans the
+estimate toward zero. ``d`` is the driving torque under the tracks' linear law (the ground's
+moment through the inverse of the one-sided law where an edge has lifted,
+:func:`models.seat.coupled.linear_ground_moment`, less ``M₁₁ α``), so that the equation holds as
+nearly as the model allows while the filters below remember a lifted spell.
+
+Every term passes one weighting ``W = 1/(1 + r s)²`` (critically damped, its corner at
+:data:`WEIGHT_HZ`, or at the pendulum's own ``1/√τ`` if higher): ``1 − τ s²`` lifts the rocking
+at 2 Hz thirty-fold over the band's lower edge, which would weigh the fit toward the band's top,
+where the force estimate's timing and the model's coupling are least right; ``W`` undoes most
+of that lift. The derivatives are the weighted filters' own (bilinear transforms of ``W``,
+``s W``, ``s² W`` and ``(1 − τ s²) W``), never a difference of raw samples: a raw ``τ d̈`` holds
+the encoders' noise amplified by ``τ Ω⁴`` and would restart the band's filters on it. Since
+``M₁₁`` varies with the pose, ``W[M₁₁ p̈] = M₁₁ W[p̈] − Ṁ₁₁ W₁[p̈]`` to first order, ``W₁ =
+2r/(1 + r s)³`` the weighting's own mean-delay moment (at 0.6 s without it, ``Ṁ₁₁``'s share
+of the damping torque is not small). These filters run continuously (they rest only at the
+first sample); the band-pass after them rests while the equation does not hold, as the gyro
+form's does.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from models.conditioning.online import BIQUAD, biquad_step
+from models.vector_layout import VectorLayout, VectorView
+
+#: Corner of the weighting ``W`` (Hz) unless the pendulum's own ``1/(2π√τ)`` is higher.
+WEIGHT_HZ = 0.7
+#: Highest corner of the weighting (Hz): an inclinometer at the pivot (``τ = 0``) still gets
+#: derivatives from a filter, not from raw samples.
+WEIGHT_MAX_HZ = 10.0
+#: The weighted signals: the reading (for the tilt), the reading (for the rate), the drive,
+#: the reading (for the acceleration), ``M̈₁₁ α``, ``Ṁ₁₁ α``.
+SIGNALS = 6
+
+
+def state_layout() -> VectorLayout:
+    """The weighting's filters (two states each) and the first-order moment section's output
+    and input at the previous sample."""
+    layout = VectorLayout()
+    layout.add("weighted", 2 * SIGNALS)
+    layout.add("moment", 2)
+    return layout
+
+
+STATE_SIZE = state_layout().size
+
+
+def constants_layout() -> VectorLayout:
+    """The four weighted filters' biquads, the moment section's gain, pole and the weighting's
+    time ``r``, and ``τ``."""
+    layout = VectorLayout()
+    layout.add("tilt", BIQUAD)
+    layout.add("rate", BIQUAD)
+    layout.add("accel", BIQUAD)
+    layout.add("drive", BIQUAD)
+    layout.add("moment", 3)
+    layout.add("lever", 1)
+    return layout
+
+
+CONSTANTS_SIZE = constants_layout().size
+
+
+def _weighted_biquad(n0, n1, n2, r, h: float) -> ca.SX:
+    """Bilinear transform of ``(n0 + n1 s + n2 s²) / (1 + r s)²``."""
+    k = 2.0 / h
+    den = [1.0 + 2.0 * r * k + r * r * k * k, 2.0 - 2.0 * r * r * k * k,
+           1.0 - 2.0 * r * k + r * r * k * k]
+    num = [n0 + n1 * k + n2 * k * k, 2.0 * n0 - 2.0 * n2 * k * k, n0 - n1 * k + n2 * k * k]
+    return ca.vertcat(num[0] / den[0], num[1] / den[0], num[2] / den[0], den[1] / den[0],
+                      den[2] / den[0])
+
+
+def constants(P: VectorView, h: float) -> ca.SX:
+    """The pendulum form's constants (:func:`constants_layout`) from the inclinometer's height
+    and gravity, for ``init``."""
+    lever = ca.fmax(P["inclinometer[2]"], 0.0) / ca.fmax(P["gravity"], 1e-9)
+    r = ca.fmax(ca.fmin(ca.sqrt(lever), 1.0 / (2.0 * np.pi * WEIGHT_HZ)),
+                1.0 / (2.0 * np.pi * WEIGHT_MAX_HZ))
+    k = 2.0 / h
+    return constants_layout().assemble({
+        "tilt": _weighted_biquad(1.0, 0.0, 0.0, r, h),
+        "rate": _weighted_biquad(0.0, 1.0, 0.0, r, h),
+        "accel": _weighted_biquad(0.0, 0.0, 1.0, r, h),
+        "drive": _weighted_biquad(1.0, 0.0, -lever, r, h),
+        "moment": ca.vertcat(2.0 * r / (1.0 + r * k), (1.0 - r * k) / (1.0 + r * k), r),
+        "lever": lever,
+    })
+
+
+@dataclass(frozen=True)
+class PendulumSignals:
+    """What the pendulum form reads on the identification's common time base."""
+
+    reading: ca.SX
+    """The inclinometer's conditioned reading."""
+    drive: ca.SX
+    """The driving torque under the tracks' linear law (module docstring)."""
+    alpha: ca.SX
+    """The IMU's pitch acceleration (for the small terms in ``Ṁ₁₁``, ``M̈₁₁``)."""
+    M11: ca.SX
+    M11_rate: ca.SX
+    M11_accel: ca.SX
+
+
+@dataclass(frozen=True)
+class PendulumEquation:
+    """The weighted equation ``y = k_b tilt + c_b rate + b`` and the next state."""
+
+    tilt: ca.SX
+    rate: ca.SX
+    y: ca.SX
+    state: ca.SX
+
+
+def _rest(coeffs: ca.SX, x) -> ca.SX:
+    """The state of a biquad resting at constant input ``x`` (its output its DC gain times x)."""
+    b0, b1, b2, a1, a2 = (coeffs[i] for i in range(BIQUAD))
+    gain = (b0 + b1 + b2) / (1.0 + a1 + a2)
+    return ca.vertcat((gain - b0) * x, (b2 - a2 * gain) * x)
+
+
+def pendulum_equation(state: ca.SX, signals: PendulumSignals, started,
+                      constant: ca.SX) -> PendulumEquation:
+    """One step of the weighted pendulum form (module docstring)."""
+    S = state_layout().view(state)
+    K = constants_layout().view(constant)
+    inputs = [(K["tilt"], signals.reading), (K["rate"], signals.reading),
+              (K["drive"], signals.drive), (K["accel"], signals.reading),
+              (K["tilt"], signals.M11_accel * signals.alpha),
+              (K["rate"], signals.M11_rate * signals.alpha)]
+    out, nexts = [], []
+    for i, (coeffs, x) in enumerate(inputs):
+        stored = ca.if_else(started, S["weighted"][2 * i : 2 * i + 2], _rest(coeffs, x))
+        y, following = biquad_step(coeffs, stored, x)
+        out.append(y)
+        nexts.append(following)
+    tilt, rate, drive, accel, curvature_term, rate_term = out
+    gain, pole, r = K["moment"][0], K["moment"][1], K["moment"][2]
+    moment_before = ca.if_else(started, S["moment"][0], 2.0 * r * accel)
+    accel_before = ca.if_else(started, S["moment"][1], accel)
+    moment = gain * (accel + accel_before) - pole * moment_before
+    lever = K["lever"]
+    inertial = signals.M11 * accel - signals.M11_rate * moment
+    y = -drive - inertial - lever * curvature_term + 2.0 * lever * rate_term
+    return PendulumEquation(tilt, rate, y, ca.vertcat(*nexts, moment, accel))
