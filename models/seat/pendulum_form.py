@@ -23,10 +23,10 @@ of that lift. The derivatives are the weighted filters' own (bilinear transforms
 ``s W``, ``s² W`` and ``(1 − τ s²) W``), never a difference of raw samples: a raw ``τ d̈`` holds
 the encoders' noise amplified by ``τ Ω⁴`` and would restart the band's filters on it. Since
 ``M₁₁`` varies with the pose, ``W[M₁₁ p̈] = M₁₁ W[p̈] − Ṁ₁₁ W₁[p̈]`` to first order, ``W₁ =
-2r/(1 + r s)³`` the weighting's own mean-delay moment (at 0.6 s without it, ``Ṁ₁₁``'s share
-of the damping torque is not small). These filters run continuously (they rest only at the
-first sample); the band-pass after them rests while the equation does not hold, as the gyro
-form's does.
+2r/(1 + r s)³`` the weighting's own mean-delay moment (its mean delay ``2r``, 0.45 s at 0.7 Hz,
+is long against the pose's moves). These filters run continuously (they rest only at the first
+sample); the band-pass after them rests while the equation does not hold, as the gyro form's
+does.
 """
 
 from __future__ import annotations
@@ -151,12 +151,13 @@ def pendulum_equation(state: ca.SX, signals: PendulumSignals, started,
         y, following = biquad_step(coeffs, stored, x)
         out.append(y)
         nexts.append(following)
-    tilt, rate, drive, accel, curvature_term, rate_term = out
+    # W[p], sW[p], (1 − τs²)W[d], s²W[p], W[M̈₁₁ α], sW[Ṁ₁₁ α]
+    tilt, rate, drive, accel, inertia_curvature, inertia_rate = out
     gain, pole, r = K["moment"][0], K["moment"][1], K["moment"][2]
     moment_before = ca.if_else(started, S["moment"][0], 2.0 * r * accel)
     accel_before = ca.if_else(started, S["moment"][1], accel)
     moment = gain * (accel + accel_before) - pole * moment_before
     lever = K["lever"]
     inertial = signals.M11 * accel - signals.M11_rate * moment
-    y = -drive - inertial - lever * curvature_term + 2.0 * lever * rate_term
+    y = -drive - inertial - lever * inertia_curvature + 2.0 * lever * inertia_rate
     return PendulumEquation(tilt, rate, y, ca.vertcat(*nexts, moment, accel))
