@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from models.conditioning.online import BIQUAD, biquad_step
+from models.conditioning.online import BIQUAD, biquad_step, first_order_lag
 from models.vector_layout import VectorLayout, VectorView
 
 #: Corner of the weighting ``W`` (Hz) unless the pendulum's own ``1/(2π√τ)`` is higher.
@@ -47,6 +47,9 @@ WEIGHT_MAX_HZ = 10.0
 #: The weighted signals: the reading (for the tilt), the reading (for the rate), the drive,
 #: the reading (for the acceleration), ``M̈₁₁ α``, ``Ṁ₁₁ α``.
 SIGNALS = 6
+#: The signals that pass the inclinometer's own lag first (the drive and the two inertia
+#: terms: the reading has passed it in the sensor).
+LAGGED = 3
 
 
 def state_layout() -> VectorLayout:
@@ -55,6 +58,7 @@ def state_layout() -> VectorLayout:
     layout = VectorLayout()
     layout.add("weighted", 2 * SIGNALS)
     layout.add("moment", 2)
+    layout.add("lagged", 2 * LAGGED)
     return layout
 
 
@@ -71,6 +75,7 @@ def constants_layout() -> VectorLayout:
     layout.add("drive", BIQUAD)
     layout.add("moment", 3)
     layout.add("lever", 1)
+    layout.add("sensor_lag", BIQUAD)
     return layout
 
 
@@ -101,6 +106,7 @@ def constants(P: VectorView, h: float) -> ca.SX:
         "drive": _weighted_biquad(1.0, 0.0, -lever, r, h),
         "moment": ca.vertcat(2.0 * r / (1.0 + r * k), (1.0 - r * k) / (1.0 + r * k), r),
         "lever": lever,
+        "sensor_lag": first_order_lag(P["inclinometer_lag"], 1.0 / h),
     })
 
 
@@ -141,10 +147,17 @@ def pendulum_equation(state: ca.SX, signals: PendulumSignals, started,
     """One step of the weighted pendulum form (module docstring)."""
     S = state_layout().view(state)
     K = constants_layout().view(constant)
+    lagged, lagged_next = [], []
+    for i, x in enumerate([signals.drive, signals.M11_accel * signals.alpha,
+                           signals.M11_rate * signals.alpha]):
+        stored = ca.if_else(started, S["lagged"][2 * i : 2 * i + 2], _rest(K["sensor_lag"], x))
+        y, following = biquad_step(K["sensor_lag"], stored, x)
+        lagged.append(y)
+        lagged_next.append(following)
+    drive, curvature, slope = lagged
     inputs = [(K["tilt"], signals.reading), (K["rate"], signals.reading),
-              (K["drive"], signals.drive), (K["accel"], signals.reading),
-              (K["tilt"], signals.M11_accel * signals.alpha),
-              (K["rate"], signals.M11_rate * signals.alpha)]
+              (K["drive"], drive), (K["accel"], signals.reading),
+              (K["tilt"], curvature), (K["rate"], slope)]
     out, nexts = [], []
     for i, (coeffs, x) in enumerate(inputs):
         stored = ca.if_else(started, S["weighted"][2 * i : 2 * i + 2], _rest(coeffs, x))
@@ -160,4 +173,4 @@ def pendulum_equation(state: ca.SX, signals: PendulumSignals, started,
     lever = K["lever"]
     inertial = signals.M11 * accel - signals.M11_rate * moment
     y = -drive - inertial - lever * inertia_curvature + 2.0 * lever * inertia_rate
-    return PendulumEquation(tilt, rate, y, ca.vertcat(*nexts, moment, accel))
+    return PendulumEquation(tilt, rate, y, ca.vertcat(*nexts, moment, accel, *lagged_next))

@@ -56,26 +56,32 @@ def step_function() -> ca.Function:
                        [equation.tilt, equation.rate, equation.y, equation.state])
 
 
-def fitted_ground(share: float, hz: float, height: float,
-                  inertia_terms: bool = True) -> tuple[float, float]:
+def fitted_ground(share: float, hz: float, height: float, inertia_terms: bool = True,
+                  sensor_lag: float = 0.0, told_lag: float = 0.0) -> tuple[float, float]:
     """``(k_b, c_b)`` that least squares fits to the weighted form over a record of the base
     ``M₁₁(t) θ̈ + c_b θ̇ + k_b θ + b = −d`` read by a pendulum at ``height`` (``θ − (r_y/g) θ̈``
-    exactly), from the weighting's first seconds on."""
+    exactly, through a first-order low-pass of time constant ``sensor_lag`` integrated with
+    the base), the unit told the lag ``told_lag``, from the weighting's first seconds on."""
     t = np.arange(0.0, SECONDS, H)
+    lever = height / GRAVITY
 
     def rates(tt: float, x: np.ndarray) -> list[float]:
         m = inertia(tt, share, hz)[0]
-        return [x[1], (-drive(np.array(tt)) - C_B * x[1] - K_B * x[0] - REST) / m]
+        alpha = (-drive(np.array(tt)) - C_B * x[1] - K_B * x[0] - REST) / m
+        pendulum = x[0] - lever * alpha
+        sensed = (pendulum - x[2]) / sensor_lag if sensor_lag > 0 else 0.0
+        return [x[1], alpha, sensed]
 
-    solution = integrate.solve_ivp(rates, (0.0, t[-1]), [0.0, 0.0], t_eval=t, rtol=1e-11,
-                                   atol=1e-14, max_step=0.002)
-    theta, omega = solution.y
+    solution = integrate.solve_ivp(rates, (0.0, t[-1]), [0.0, 0.0, 0.0], t_eval=t,
+                                   rtol=1e-11, atol=1e-14, max_step=0.002)
+    theta, omega, sensed = solution.y
     m, m_rate, m_accel = inertia(t, share, hz)
     alpha = (-drive(t) - C_B * omega - K_B * theta - REST) / m
-    reading = theta - height / GRAVITY * alpha
+    reading = sensed if sensor_lag > 0 else theta - lever * alpha
     on = 1.0 if inertia_terms else 0.0
     constant = pendulum_form.constants({"inclinometer[2]": ca.DM(height),
-                                        "gravity": ca.DM(GRAVITY)}, H)
+                                        "gravity": ca.DM(GRAVITY),
+                                        "inclinometer_lag": ca.DM(told_lag)}, H)
     constant = ca.Function("constants", [], [constant])()["o0"]
     step = step_function()
     state = np.zeros(pendulum_form.STATE_SIZE)
@@ -109,6 +115,19 @@ def test_the_inertia_s_change_is_taken_into_the_form():
     assert c_b == pytest.approx(C_B, rel=5e-3)
     _, c_without = fitted_ground(0.3, 0.5, 1.95, inertia_terms=False)
     assert abs(c_without / C_B - 1.0) > 3 * 5e-3
+
+
+def test_an_inclinometer_s_own_lag_is_taken_into_the_form_when_told():
+    """A pendulum read through a 20 ms first-order low-pass (a MEMS sensor's filter): told the
+    lag (``inclinometer_lag``), the form lags the rest of the equation alike and gives the
+    ground back to 0.5 % (measured 0.05 %); not told, the reading is 20 ms late against the
+    drive, a phase at the rocking mode that the fit can only take as damping: ``c_b`` errs by
+    more than a fifth (measured −35 % here, +64 % to +75 % on the plant's runs)."""
+    k_b, c_b = fitted_ground(0.0, 0.25, 1.95, sensor_lag=0.02, told_lag=0.02)
+    assert k_b == pytest.approx(K_B, rel=5e-3)
+    assert c_b == pytest.approx(C_B, rel=5e-3)
+    _, c_untold = fitted_ground(0.0, 0.25, 1.95, sensor_lag=0.02)
+    assert abs(c_untold / C_B - 1.0) > 0.2
 
 
 SEEDS = 8
@@ -146,3 +165,41 @@ def test_fine_grading_s_stiff_ground_is_found_near_the_bound_of_both_sensors():
     assert np.sum(np.abs(np.expm1(gyro_errors)) <= 0.1) < np.sum(np.abs(np.expm1(errors)) <= 0.1)
     assert errors.std(ddof=1) <= 2.0 * bound.c_b
     assert abs(errors.mean()) <= 2.0 * bound.c_b
+
+
+def first_order_lag_samples(x: np.ndarray, lag: float) -> np.ndarray:
+    """A continuous first-order lag on a signal linear between its samples, sampled (exact
+    for that input, its delay at DC ``lag``), starting at rest."""
+    pole = np.exp(-H / lag)
+    ratio = lag / H
+    b0, b1 = 1.0 - ratio * (1.0 - pole), ratio * (1.0 - pole) - pole
+    out = np.empty_like(x)
+    previous_in, previous_out = x[0], x[0]
+    for i, value in enumerate(x):
+        previous_out = pole * previous_out + b0 * value + b1 * previous_in
+        previous_in = value
+        out[i] = previous_out
+    return out
+
+
+def test_a_plant_s_lagged_inclinometer_is_found_when_the_unit_is_told():
+    """paper_cycle's stiff ground with the plant's inclinometer reading passed through a 20 ms
+    first-order lag (exact for a reading linear between samples): told the lag, ``c_b`` ends
+    within 10 % (measured −4.4 %); not told, beyond 30 % (+62 %). The gyro's form, which
+    reads the inclinometer only below 0.08 Hz, does not mind (+0.3 % either way)."""
+    scenario = load_scenario("paper_cycle")
+    machine = scenario.machine
+    k_b, c_b = 2.0 * machine.base.k_b, 2.0 * machine.base.c_b
+    run = run_plant(scenario, overrides={"k_b": k_b, "c_b": c_b})
+    u = run.signals[seat_input_columns(machine.n)].to_numpy(float).copy()
+    u[:, 0] = first_order_lag_samples(u[:, 0], 0.02)
+    design = {"coupled": 1, "F_lag": 0.01, "cond_pass_hz": 10.0, "cond_stop_hz": 20.0,
+              "base_identify": 1}
+
+    def c_error(settings: dict) -> float:
+        return run_seat(machine, u, design | settings)["c_b_est"].iloc[-1] / c_b - 1.0
+
+    assert abs(c_error({"inclinometer_lag": 0.02})) <= 0.1
+    assert abs(c_error({})) > 0.3
+    assert abs(c_error({"identify_pendulum": 0})) <= 0.1
+    assert abs(c_error({"identify_pendulum": 0, "inclinometer_lag": 0.02})) <= 0.1
