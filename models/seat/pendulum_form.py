@@ -1,9 +1,9 @@
 """The base's equation as the inclinometer reads it (models/README.md §4.3, the pendulum form).
 
 The pendulum inclinometer at height ``r_y`` on link 1 reads ``p = θ − τ α`` (``τ = r_y/g``;
-the terms of second order are below 0.1 % of it, §4.4). Applying ``1 − τ s²`` to the base's
-equation ``M₁₁ α + c_b ω + k_b θ + b + d = 0`` puts the tilt and the rate wholly in the
-pendulum's reading:
+the terms of second order stay within 1 % of ``τ α`` even at a bucket's landing, §4.4).
+Applying ``1 − τ s²`` to the base's equation ``M₁₁ α + c_b ω + k_b θ + b + d = 0`` puts the
+tilt and the rate wholly in the pendulum's reading:
 
     k_b p + c_b ṗ + b = −(1 − τ s²)[d] − (1 − τ s²)[M₁₁ α]
     (1 − τ s²)[M₁₁ α] = M₁₁ p̈ + τ M̈₁₁ α − 2τ (Ṁ₁₁ α)˙
@@ -17,9 +17,11 @@ nearly as the model allows while the filters below remember a lifted spell.
 
 Every term passes one weighting ``W = 1/(1 + r s)²`` (critically damped, its corner at
 :data:`WEIGHT_HZ`, or at the pendulum's own ``1/√τ`` if higher): ``1 − τ s²`` lifts the rocking
-at 2 Hz thirty-fold over the band's lower edge, which would weigh the fit toward the band's top,
-where the force estimate's timing and the model's coupling are least right; ``W`` undoes most
-of that lift. The derivatives are the weighted filters' own (bilinear transforms of ``W``,
+at 2 Hz thirty-fold, eleven times more than the band's lower edge, which would weigh the fit
+toward the band's top, where the force estimate's timing and the model's coupling are least
+right; ``W`` undoes most of that lift. The reading may have passed a first-order low-pass of
+the sensor's own (``inclinometer_lag``): the drive and the inertia terms then pass the same lag
+first. The derivatives are the weighted filters' own (bilinear transforms of ``W``,
 ``s W``, ``s² W`` and ``(1 − τ s²) W``), never a difference of raw samples: a raw ``τ d̈`` holds
 the encoders' noise amplified by ``τ Ω⁴`` and would restart the band's filters on it. Since
 ``M₁₁`` varies with the pose, ``W[M₁₁ p̈] = M₁₁ W[p̈] − Ṁ₁₁ W₁[p̈]`` to first order, ``W₁ =
