@@ -104,17 +104,14 @@ def response_motion(inertia: np.ndarray, c_b: float, k_b: float, drives: np.ndar
     states = np.array(starts, dtype=float)
     ramps = np.diff(drives, axis=0, append=drives[-1:])
     positions, rates = np.empty(drives.shape), np.empty(drives.shape)
-    augmented = np.zeros((4, 4))
-    augmented[2, 3] = 1.0
     held = None
     for i, m in enumerate(inertia):
         positions[i], rates[i] = states
         if m != held:
-            augmented[:2, :3] = h * np.array([[0.0, 1.0, 0.0], [-k_b / m, -c_b / m, 1.0 / m]])
-            step = linalg.expm(augmented)
+            transition, held_gain, ramp_gain = step_matrices(m, c_b, k_b, h)
             held = m
-        states = step[:2, :2] @ states + np.outer(step[:2, 2], drives[i]) \
-            + np.outer(step[:2, 3], ramps[i])
+        states = transition @ states + np.outer(held_gain, drives[i]) \
+            + np.outer(ramp_gain, ramps[i])
     accelerations = (drives - c_b * rates - k_b * positions) / inertia[:, None]
     return Motion(positions, rates, accelerations)
 
@@ -153,14 +150,18 @@ def pendulum_gains(theta: np.ndarray, omega: np.ndarray, alpha: np.ndarray,
                             gain(np.full_like(theta, -r_y), np.full_like(theta, r_x))])
 
 
-def step_matrices(inertia: float, c_b: float, k_b: float, h: float) -> tuple[np.ndarray,
-                                                                          np.ndarray]:
-    """The base's state transition over one step and the gain of a drive held over it."""
-    augmented = np.zeros((3, 3))
-    augmented[:2, :] = h * np.array([[0.0, 1.0, 0.0], [-k_b / inertia, -c_b / inertia,
+def step_matrices(inertia: float, c_b: float, k_b: float,
+                  h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The base's state transition over one step of ``M₁₁ ẍ + c_b ẋ + k_b x = drive``, the gain
+    of the drive's value at the step's start held over it, and that of its change over the step
+    taken linearly (the matrix exponential of the system augmented by the drive and its ramp).
+    """
+    augmented = np.zeros((4, 4))
+    augmented[2, 3] = 1.0
+    augmented[:2, :3] = h * np.array([[0.0, 1.0, 0.0], [-k_b / inertia, -c_b / inertia,
                                                         1.0 / inertia]])
     step = linalg.expm(augmented)
-    return step[:2, :2], step[:2, 2]
+    return step[:2, :2], step[:2, 2], step[:2, 3]
 
 
 @dataclass(frozen=True)
@@ -206,7 +207,7 @@ def whitened_information(measured: np.ndarray, inertia: np.ndarray, k_b: float, 
     held = None
     for i, m in enumerate(inertia):
         if m != held:
-            transition, gain = step_matrices(m, c_b, k_b, h)
+            transition, gain, _ = step_matrices(m, c_b, k_b, h)
             held = m
         rows, feed, variance = read.rows[i], read.feed[i], drive_sigma[i] ** 2
         innovation_cov = rows @ covariance @ rows.T + own + variance * np.outer(feed, feed)
@@ -226,7 +227,7 @@ def noise_spectra(inertia: float, k_b: float, c_b: float, read_rows: np.ndarray,
     """The readings' noise's spectral density matrices (frequencies × sensors × sensors) at
     the normalised ``frequencies`` (rad per sample) on a pose held still: the sensors' own
     white noise plus the base's response to the drive's error."""
-    transition, gain = step_matrices(inertia, c_b, k_b, h)
+    transition, gain, _ = step_matrices(inertia, c_b, k_b, h)
     z = np.exp(1j * frequencies)[:, None, None]
     resolvent = np.linalg.inv(z * np.eye(2) - transition)
     response = read_rows @ resolvent @ (-gain) + read_feed
@@ -234,24 +235,23 @@ def noise_spectra(inertia: float, k_b: float, c_b: float, read_rows: np.ndarray,
         + np.diag(sigma**2)
 
 
-def spectral_information(samples: int, inertia: float, k_b: float, c_b: float,
-                         read_rows, read_feed, sigma: np.ndarray, drive_sigma: float,
-                         h: float, pendulum_gains_mean: np.ndarray | None) -> np.ndarray:
+def spectral_information(samples: int, inertia: float, k_b: float, c_b: float, sigma: float,
+                         inclinometer: Inclinometer | None, gains: np.ndarray | None,
+                         drive_sigma: float, h: float) -> np.ndarray:
     """What the noise's own spectrum tells of ``(ln k_b, ln c_b)`` over ``samples`` samples
     (Whittle's approximation: the sum over the record's positive frequencies of
     ``tr(S⁻¹ ∂S S⁻¹ ∂S)``): the drive's error rocks the base at its mode, whose width is the
-    damping, whatever the drive's known part does. The pose held at the spell's mean."""
+    damping, whatever the drive's known part does. The pose held still, read by the gyro of
+    noise ``sigma`` and, given the pendulum's ``gains`` there, the ``inclinometer``."""
     frequencies = 2.0 * np.pi * np.arange(1, (samples + 1) // 2) / samples
     step = 1e-4
 
     def spectra(log_k: float, log_c: float) -> np.ndarray:
         k, c = k_b * np.exp(log_k), c_b * np.exp(log_c)
-        rows = read_rows
-        if pendulum_gains_mean is not None:
-            g = pendulum_gains_mean
-            rows = np.array([[0.0, 1.0], [g[0] - g[2] * k / inertia, g[1] - g[2] * c / inertia]])
-        return noise_spectra(inertia, k, c, rows, read_feed, sigma, drive_sigma, frequencies,
-                             h)
+        read = readings(np.array([inertia]), k, c, sigma, inclinometer,
+                        None if gains is None else gains[None, :])
+        return noise_spectra(inertia, k, c, read.rows[0], read.feed[0], read.sigma,
+                             drive_sigma, frequencies, h)
 
     density = spectra(0.0, 0.0)
     slopes = [(spectra(step, 0.0) - spectra(-step, 0.0)) / (2 * step),
@@ -295,13 +295,10 @@ def spell_information(inertia: np.ndarray, theta: np.ndarray, omega: np.ndarray,
         scale = np.sqrt(np.diag(information))
         scale[scale == 0.0] = 1.0
         unit = information / np.outer(scale, scale)
-        mean_inertia = float(np.mean(inertia))
-        mean_gains = None if gains is None else gains.mean(axis=0)
-        mean_read = readings(np.array([mean_inertia]), k_b, c_b, sigma, inclinometer,
-                             None if gains is None else mean_gains[None, :])
-        spectral = spectral_information(n, mean_inertia, k_b, c_b, mean_read.rows[0],
-                                        mean_read.feed[0], read.sigma,
-                                        float(np.sqrt(np.mean(drive_sigma**2))), h, mean_gains)
+        spectral = spectral_information(
+            n, float(np.mean(inertia)), k_b, c_b, sigma, inclinometer,
+            None if gains is None else gains.mean(axis=0),
+            float(np.sqrt(np.mean(drive_sigma**2))), h)
     own, cross, nuisance = unit[:2, :2], unit[:2, 2:], unit[2:, 2:]
     reduced = own - cross @ np.linalg.pinv(nuisance) @ cross.T
     return reduced * np.outer(scale[:2], scale[:2]) + spectral

@@ -201,20 +201,22 @@ def test_a_plant_run_s_bound_is_that_of_its_truth_on_full_contact():
 DRIVE_SIGMA = 1.5e3  # the shipped force estimate's 250 N through a 6 m lever (N·m)
 
 
-def noise_response(inertia: np.ndarray, gains: np.ndarray, start: int) -> np.ndarray:
-    """Both sensors' readings (samples × 2) of a base at rest until a unit error of the drive
-    at sample ``start``, held over its step: by scipy's zero-order-hold discretisation of
-    ``M θ̈ + c θ̇ + k θ = −e``, the pendulum reading ``g_θ θ + g_ω θ̇ + g_α θ̈`` with the
-    acceleration from that equation (so the error reaches it at once)."""
+def noise_response(inertia: np.ndarray, gains: np.ndarray, start: int, k_b: float = K_B,
+                   c_b: float = C_B) -> np.ndarray:
+    """Both sensors' readings (samples × 2) of a base at rest on the ground ``k_b``, ``c_b``
+    until a unit error of the drive at sample ``start``, held over its step: by scipy's
+    zero-order-hold discretisation of ``M θ̈ + c θ̇ + k θ = −e``, the pendulum reading
+    ``g_θ θ + g_ω θ̇ + g_α θ̈`` with the acceleration from that equation (so the error reaches it
+    at once)."""
     n = inertia.size
     out = np.zeros((n, 2))
     state = np.zeros(2)
     for i in range(start, n):
         error = 1.0 if i == start else 0.0
         m = inertia[i]
-        alpha = (-error - C_B * state[1] - K_B * state[0]) / m
+        alpha = (-error - c_b * state[1] - k_b * state[0]) / m
         out[i] = [state[1], gains[i] @ np.r_[state, alpha]]
-        a = np.array([[0.0, 1.0], [-K_B / m, -C_B / m]])
+        a = np.array([[0.0, 1.0], [-k_b / m, -c_b / m]])
         ad, bd, *_ = signal.cont2discrete((a, np.array([[0.0], [1.0 / m]]), np.eye(2),
                                            np.zeros((2, 1))), H, method="zoh")
         state = ad @ state + bd[:, 0] * (-error)
@@ -270,14 +272,7 @@ def test_the_noise_s_spectral_information_is_the_gaussian_one_of_a_long_record()
     inertia = np.full(n, INERTIA)
 
     def covariance(k_b: float, c_b: float) -> np.ndarray:
-        global K_B, C_B
-        saved = K_B, C_B
-        K_B, C_B = k_b, c_b
-        try:
-            gains = np.tile(gains_mean, (n, 1))
-            first = noise_response(inertia, gains, 0)
-        finally:
-            K_B, C_B = saved
+        first = noise_response(inertia, np.tile(gains_mean, (n, 1)), 0, k_b, c_b)
         responses = np.zeros((2 * n, n))
         for j in range(n):
             responses[2 * j:, j] = first[:n - j].ravel()
@@ -292,9 +287,8 @@ def test_the_noise_s_spectral_information_is_the_gaussian_one_of_a_long_record()
               / (2 * step)]
     weighted = [np.linalg.solve(density, slope) for slope in slopes]
     exact = np.array([[0.5 * np.sum(a * b.T) for b in weighted] for a in weighted])
-    read = readings(inertia[:1], K_B, C_B, SIGMA, PENDULUM, gains_mean[None, :])
-    whittle = spectral_information(n, INERTIA, K_B, C_B, read.rows[0], read.feed[0],
-                                   read.sigma, DRIVE_SIGMA, H, gains_mean)
+    whittle = spectral_information(n, INERTIA, K_B, C_B, SIGMA, PENDULUM, gains_mean,
+                                   DRIVE_SIGMA, H)
     assert np.diag(whittle) == pytest.approx(np.diag(exact), rel=0.15)
     assert np.all(np.diag(exact) < np.diag(whittle))
 
