@@ -38,7 +38,13 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from models.conditioning.online import BIQUAD, biquad_step, first_order_lag
+from models.conditioning.online import (
+    BIQUAD,
+    biquad_steady_state,
+    biquad_step,
+    first_order_lag,
+    highpass_steady_state,
+)
 from models.vector_layout import VectorLayout, VectorView
 
 #: Corner of the weighting ``W`` (Hz) unless the pendulum's own ``1/(2π√τ)`` is higher.
@@ -55,8 +61,8 @@ LAGGED = 3
 
 
 def state_layout() -> VectorLayout:
-    """The weighting's filters (two states each) and the first-order moment section's output
-    and input at the previous sample."""
+    """The weighting's filters, the first-order section of its mean-delay moment and the
+    sensor's lag on three signals (two states each)."""
     layout = VectorLayout()
     layout.add("weighted", 2 * SIGNALS)
     layout.add("moment", 2)
@@ -68,14 +74,15 @@ STATE_SIZE = state_layout().size
 
 
 def constants_layout() -> VectorLayout:
-    """The four weighted filters' biquads, the moment section's gain, pole and the weighting's
-    time ``r``, and ``τ``."""
+    """The four weighted filters' biquads, the moment section (``1/(1 + r s)``) and its gain
+    ``2r``, ``τ``, and the sensor's lag."""
     layout = VectorLayout()
     layout.add("tilt", BIQUAD)
     layout.add("rate", BIQUAD)
     layout.add("accel", BIQUAD)
     layout.add("drive", BIQUAD)
-    layout.add("moment", 3)
+    layout.add("moment", BIQUAD)
+    layout.add("moment_gain", 1)
     layout.add("lever", 1)
     layout.add("sensor_lag", BIQUAD)
     return layout
@@ -95,18 +102,18 @@ def _weighted_biquad(n0, n1, n2, r, h: float) -> ca.SX:
 
 
 def constants(P: VectorView, h: float) -> ca.SX:
-    """The pendulum form's constants (:func:`constants_layout`) from the inclinometer's height
-    and gravity, for ``init``."""
+    """The pendulum form's constants (:func:`constants_layout`) from the inclinometer's height,
+    its lag and gravity, for ``init``."""
     lever = ca.fmax(P["inclinometer[2]"], 0.0) / ca.fmax(P["gravity"], 1e-9)
     r = ca.fmax(ca.fmin(ca.sqrt(lever), 1.0 / (2.0 * np.pi * WEIGHT_HZ)),
                 1.0 / (2.0 * np.pi * WEIGHT_MAX_HZ))
-    k = 2.0 / h
     return constants_layout().assemble({
         "tilt": _weighted_biquad(1.0, 0.0, 0.0, r, h),
         "rate": _weighted_biquad(0.0, 1.0, 0.0, r, h),
         "accel": _weighted_biquad(0.0, 0.0, 1.0, r, h),
         "drive": _weighted_biquad(1.0, 0.0, -lever, r, h),
-        "moment": ca.vertcat(2.0 * r / (1.0 + r * k), (1.0 - r * k) / (1.0 + r * k), r),
+        "moment": first_order_lag(r, 1.0 / h),
+        "moment_gain": 2.0 * r,
         "lever": lever,
         "sensor_lag": first_order_lag(P["inclinometer_lag"], 1.0 / h),
     })
@@ -137,13 +144,6 @@ class PendulumEquation:
     state: ca.SX
 
 
-def _rest(coeffs: ca.SX, x) -> ca.SX:
-    """The state of a biquad resting at constant input ``x`` (its output its DC gain times x)."""
-    b0, b1, b2, a1, a2 = (coeffs[i] for i in range(BIQUAD))
-    gain = (b0 + b1 + b2) / (1.0 + a1 + a2)
-    return ca.vertcat((gain - b0) * x, (b2 - a2 * gain) * x)
-
-
 def pendulum_equation(state: ca.SX, signals: PendulumSignals, started,
                       constant: ca.SX) -> PendulumEquation:
     """One step of the weighted pendulum form (module docstring)."""
@@ -152,27 +152,31 @@ def pendulum_equation(state: ca.SX, signals: PendulumSignals, started,
     lagged, lagged_next = [], []
     for i, x in enumerate([signals.drive, signals.M11_accel * signals.alpha,
                            signals.M11_rate * signals.alpha]):
-        stored = ca.if_else(started, S["lagged"][2 * i : 2 * i + 2], _rest(K["sensor_lag"], x))
+        stored = ca.if_else(started, S["lagged"][2 * i : 2 * i + 2],
+                            biquad_steady_state(K["sensor_lag"], x))
         y, following = biquad_step(K["sensor_lag"], stored, x)
         lagged.append(y)
         lagged_next.append(following)
     drive, curvature, slope = lagged
-    inputs = [(K["tilt"], signals.reading), (K["rate"], signals.reading),
-              (K["drive"], drive), (K["accel"], signals.reading),
-              (K["tilt"], curvature), (K["rate"], slope)]
+    # each filter with the rest of its DC gain: 1 for W and (1 − τs²)W, 0 for sW and s²W
+    inputs = [(K["tilt"], signals.reading, biquad_steady_state),
+              (K["rate"], signals.reading, highpass_steady_state),
+              (K["drive"], drive, biquad_steady_state),
+              (K["accel"], signals.reading, highpass_steady_state),
+              (K["tilt"], curvature, biquad_steady_state),
+              (K["rate"], slope, highpass_steady_state)]
     out, nexts = [], []
-    for i, (coeffs, x) in enumerate(inputs):
-        stored = ca.if_else(started, S["weighted"][2 * i : 2 * i + 2], _rest(coeffs, x))
+    for i, (coeffs, x, rest) in enumerate(inputs):
+        stored = ca.if_else(started, S["weighted"][2 * i : 2 * i + 2], rest(coeffs, x))
         y, following = biquad_step(coeffs, stored, x)
         out.append(y)
         nexts.append(following)
     # W[p], sW[p], (1 − τs²)W[d], s²W[p], W[M̈₁₁ α], sW[Ṁ₁₁ α]
     tilt, rate, drive, accel, inertia_curvature, inertia_rate = out
-    gain, pole, r = K["moment"][0], K["moment"][1], K["moment"][2]
-    moment_before = ca.if_else(started, S["moment"][0], 2.0 * r * accel)
-    accel_before = ca.if_else(started, S["moment"][1], accel)
-    moment = gain * (accel + accel_before) - pole * moment_before
+    stored = ca.if_else(started, S["moment"], biquad_steady_state(K["moment"], accel))
+    lowpassed, moment_next = biquad_step(K["moment"], stored, accel)
+    moment = K["moment_gain"] * lowpassed
     lever = K["lever"]
     inertial = signals.M11 * accel - signals.M11_rate * moment
     y = -drive - inertial - lever * inertia_curvature + 2.0 * lever * inertia_rate
-    return PendulumEquation(tilt, rate, y, ca.vertcat(*nexts, moment, accel, *lagged_next))
+    return PendulumEquation(tilt, rate, y, ca.vertcat(*nexts, moment_next, *lagged_next))
