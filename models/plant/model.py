@@ -44,8 +44,8 @@ across steps, not an integrator's stage value.
 
 State ``x`` (see :func:`plant_state_layout`): ``q``, ``q̇`` (n each), valve velocity ``v`` and oil
 column deflection ``s`` (n − 1 each), payload mass (these five RK4-integrated), the force
-estimate's two lag states, the last good input (n − 1) and the noise generator's state
-(:mod:`models.plant.sensors`).
+estimate's lag (its two outputs and the force last seen), the last good input (n − 1) and the
+noise generator's state (:mod:`models.plant.sensors`).
 """
 
 from __future__ import annotations
@@ -75,11 +75,13 @@ from models.plant.hydraulics import (
     valve_rate,
 )
 from models.plant.sensors import (
+    FORCE_LAG_SIZE,
     INTEGER_NOISE_FIELDS,
     NOISE_FIELDS,
     NOISE_RANGES,
     SensorNoise,
     gaussians,
+    lagged_force,
     seed_state,
 )
 from models.plant.soil import SOIL_FIELDS, SOIL_RANGES, Soil, tip_soil
@@ -125,7 +127,7 @@ def plant_state_layout(n: int) -> VectorLayout:
     layout.add("v", n - 1)
     layout.add("s", n - 1)
     layout.add("payload")
-    layout.add("force_lag", 2)
+    layout.add("force_lag", FORCE_LAG_SIZE)
     layout.add("held", n - 1)
     layout.add("rng")
     return layout
@@ -427,19 +429,20 @@ def _outputs(f: PlantFunctions) -> ca.Function:
     """``outputs(z, lag, r, status, p) -> (y, lag_next, r_next)``: the force estimate's lag
     stepped, then sensors and truth at the integrated state z.
 
-    The lag is the exact solution of ``T·l̇ = F − l`` over the step for the reported force at the
-    step's end held (so the payload's acceleration is evaluated once per step, not in every RK4
-    stage)."""
+    The lag is the exact solution of ``T·l̇ = F − l`` over the step for the reported force
+    linear between the step's ends (the force is evaluated once per step, not in every RK4
+    stage, and the start's is carried in ``lag``), so the estimate is a time constant late, as
+    its description says, not the half step earlier that the end's force held would make it."""
     n = f.machine.n
     lay = plant_state_layout(n)
     P = f.table.by_name
     p = f.table.p
     z = ca.SX.sym("z", integrated_size(lay))
-    lag = ca.SX.sym("lag", 2)
+    lag = ca.SX.sym("lag", FORCE_LAG_SIZE)
     r = ca.SX.sym("r")
     status = ca.SX.sym("status")
     _, ddq, F, F_soil, tau, depth, outflow, load, contact = f.rates(z, ca.SX.zeros(n - 1), p)
-    force = F + (lag - F) * ca.exp(-STEP_SIZE / P["force_lag"])
+    force = lagged_force(lag[:2], lag[2:], F, P["force_lag"])
     noise, r_next = gaussians(r, n + 3)
     Z = lay.view(z)
     q, dq = Z["q"], Z["dq"]
@@ -458,7 +461,8 @@ def _outputs(f: PlantFunctions) -> ca.Function:
         ca.if_else(outflow > DUMP_FLOW_MIN, 1.0, 0.0),
         status,
     )
-    return ca.Function("plant_outputs", [z, lag, r, status, p], [y, force, r_next])
+    return ca.Function("plant_outputs", [z, lag, r, status, p],
+                       [y, ca.vertcat(force, F), r_next])
 
 
 def _init(f: PlantFunctions) -> ca.Function:
@@ -495,7 +499,7 @@ def _init(f: PlantFunctions) -> ca.Function:
         "q": q,
         "s": s,
         "payload": payload,
-        "force_lag": ca.vertcat(0.0, -payload * P["gravity"]),
+        "force_lag": ca.repmat(ca.vertcat(0.0, -payload * P["gravity"]), 2, 1),
         "rng": seed_state(P["seed"]),
     })
     c = ca.SX(STEP_SIZE / f.substeps)
@@ -530,7 +534,7 @@ def _in_range(f: PlantFunctions) -> ca.Function:
     lag) is within ``FINITE_LIMIT``."""
     n_z = integrated_size(plant_state_layout(f.machine.n))
     parts = [ca.SX.sym(name, size) for name, size in
-             (("z", n_z), ("y", len(output_names(f.machine.n))), ("lag", 2))]
+             (("z", n_z), ("y", len(output_names(f.machine.n))), ("lag", FORCE_LAG_SIZE))]
     return ca.Function("plant_in_range", parts, [_all(_bounded(ca.vertcat(*parts)))])
 
 
@@ -544,7 +548,8 @@ def _held(outputs: ca.Function, start, lag, r, status, p):
     start's for the lag."""
     y_held, lag_held, _ = outputs(start, lag, r, status + float(STATUS_STATE_HELD), p)
     n_y = y_held.numel()
-    v, fallback = ca.SX.sym("v", n_y + 2), ca.SX.sym("fallback", n_y + 2)
+    v = ca.SX.sym("v", n_y + FORCE_LAG_SIZE)
+    fallback = ca.SX.sym("fallback", n_y + FORCE_LAG_SIZE)
     bounded_or = ca.Function("plant_bounded_or", [v, fallback], [_bounded_or(v, fallback)])
     held = bounded_or(ca.vertcat(y_held, lag_held), ca.vertcat(ca.MX.zeros(n_y), lag))
     return start, held[:n_y], held[n_y:]

@@ -8,6 +8,8 @@ Uniforms ``x / (2³¹ − 1)`` lie in (0, 1) (never 0), Gaussians come from Box�
 A seed (an integer 0 … 2³¹ − 2) is mapped to the first state through a quadratic congruential
 scramble modulo the prime 67 108 859 (< 2²⁶, so squares are exact too), so nearby seeds start
 streams that are not simple multiples of each other.
+
+The bucket force estimate's first-order lag is stepped here too (:func:`lagged_force`).
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ import math
 from dataclasses import dataclass
 
 import casadi as ca
+
+from models.sampling import STEP_SIZE
 
 MODULUS = 2147483647.0
 MULTIPLIER = 48271.0
@@ -77,6 +81,21 @@ NOISE_RANGES = {
 SIGNED_NOISE_FIELDS = frozenset(field for field, (low, _) in NOISE_RANGES.items() if low < 0.0)
 #: The fields of :class:`SensorNoise` that are integers (FMU type Integer).
 INTEGER_NOISE_FIELDS = frozenset({"seed"})
+
+
+#: Entries of the force estimate's lag state: the lagged force (x, y), then the true force it
+#: was last stepped with.
+FORCE_LAG_SIZE = 4
+
+
+def lagged_force(lagged: ca.SX, last: ca.SX, force: ca.SX, time_constant: ca.SX) -> ca.SX:
+    """The first-order lag ``T·l̇ = F − l`` stepped exactly over one step (``STEP_SIZE``) for a
+    force linear from ``last`` to ``force``: the lag's delay is ``T`` at every frequency the step
+    resolves (holding the end's force instead would make it half a step shorter). ``T = 0``
+    gives the force itself, bit for bit."""
+    x = STEP_SIZE / time_constant
+    behind = -ca.expm1(-x) / x
+    return force + ca.exp(-x) * (lagged - last) - behind * (force - last)
 
 
 def lcg_next(x: ca.SX) -> ca.SX:

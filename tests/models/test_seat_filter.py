@@ -329,17 +329,16 @@ def lagged_truth(x: np.ndarray, lag: float) -> np.ndarray:
     return causal_conditioned(x, 10.0, 20.0)
 
 
-#: The unmatched estimate's least overestimate per force lag (measured +3.4 %, +13 %, +20 %).
-UNMATCHED_GAIN_MIN = {0.01: 1.03, 0.03: 1.12, 0.05: 1.19}
+#: The unmatched estimate's least overestimate per force lag (measured +4.5 %, +15 %, +21 %).
+UNMATCHED_GAIN_MIN = {0.01: 1.04, 0.03: 1.13, 0.05: 1.20}
 
 
 @pytest.mark.parametrize("lag", [0.0, 0.01, 0.03, 0.05])
 def test_matched_force_lag_keeps_the_estimate_true(lag):
     """With F_lag set to the force estimate's lag, alpha_total's least-squares gain against the
-    truth on the same time base stays within 2 % (measured 0.06 % with the true force, 1.6 to
-    1.9 % low with the lagged estimate: the plant steps its lag with the force at the step's
-    end, so its delay is h/2 = 2.5 ms short of the time constant); without it the lagged force
-    overestimates the seat's acceleration, the more the later it is."""
+    truth on the same time base stays within 1 % (measured 0.06 % with the true force, 0.5 to
+    0.9 % low with the lagged estimate); without it the lagged force overestimates the seat's
+    acceleration, the more the later it is."""
     u, truth = lagged_force_record(lag)
     settled = slice(400, None)
 
@@ -350,7 +349,7 @@ def test_matched_force_lag_keeps_the_estimate_true(lag):
         reference = lagged_truth(truth, f_lag)[settled]
         return float(estimate @ reference / (reference @ reference))
 
-    assert gain(lag) == pytest.approx(1.0, abs=0.02)
+    assert gain(lag) == pytest.approx(1.0, abs=0.01)
     if lag > 0.0:
         assert gain(0.0) >= UNMATCHED_GAIN_MIN[lag]
 

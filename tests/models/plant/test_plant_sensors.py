@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy import signal
 
 from harness.scenario import load_scenario
 from harness.simulation.direct import run_plant
@@ -76,6 +77,29 @@ def test_the_force_estimate_has_its_bias_noise_and_lag():
     weight = -500.0 * MACHINE.gravity
     np.testing.assert_allclose(y[:, COLUMNS["true_F_y"]], weight, rtol=1e-9)
     np.testing.assert_allclose(y[:, COLUMNS["F_y"]], weight, rtol=1e-9)
+
+
+@pytest.mark.parametrize("lag", [0.01, 0.05])
+def test_the_force_estimate_is_the_true_force_through_a_first_order_lag(lag):
+    """Noise- and bias-free, the estimate over a dig is the true force through ``1/(T s + 1)``
+    as scipy's ``lsim`` integrates it for an input linear between samples, to 1e-12 of the
+    force's range (measured 1e-15): as late as its time constant at every frequency. Each
+    step's end force held over the step would make it half a step, 2.5 ms, earlier, which here
+    is 0.6 to 2.3 % of the range."""
+    scenario = dataclasses.replace(load_scenario("paper_cycle"), duration=10.0)
+    s = run_plant(scenario, overrides={"force_lag": lag, "sigma_force": 0.0,
+                                       "force_bias_x": 0.0, "force_bias_y": 0.0}).signals
+    t = s["t"].to_numpy()
+    system = signal.StateSpace([[-1.0 / lag]], [[1.0 / lag]], [[1.0]], [[0.0]])
+    for axis in ("x", "y"):
+        estimate, truth = s[f"F_{axis}"].to_numpy(), s[f"true_F_{axis}"].to_numpy()
+        _, expected, _ = signal.lsim(system, truth, t, X0=[estimate[0]], interp=True)
+        span = np.ptp(truth)
+        assert span > 1e4  # the dig is in the record
+        assert np.abs(estimate - expected).max() < 1e-12 * span
+        held = np.abs(estimate - signal.lsim(system, np.r_[truth[1:], truth[-1]], t,
+                                             X0=[estimate[0]], interp=False)[1])
+        assert held.max() > 5e-3 * span
 
 
 def test_a_force_estimate_without_lag_is_the_true_force_plus_bias_and_noise():
