@@ -48,8 +48,8 @@ def estimates(u: np.ndarray, overrides: dict | None = None) -> tuple[np.ndarray,
 
 
 #: Bounds on the estimates' relative error: after the dig (12 s) to the end of the cycle, and at
-#: its end (measured, ground 0.5× / 2×: k 2.2 % / 1.6 % and c 4.8 % / 4.2 % after the dig, k
-#: 0.4 % / 0.6 % and c 2.9 % / 1.3 % at the end; from the gyro's form alone c was 16 % / 12 %
+#: its end (measured, ground 0.5× / 2×: k 2.0 % / 1.5 % and c 3.8 % / 2.8 % after the dig, k
+#: 0.3 % / 0.5 % and c 2.6 % / 2.1 % at the end; from the gyro's form alone c was 14 % / 8.5 %
 #: after the dig). What they leave: the payload's couple, which the plant's force estimate
 #: leaves out (1 to 3 % of the base's equation during the carry), the damping torque's share of
 #: the equation, a fifth of the elastic one at the rocking mode, so that every error of the
@@ -102,7 +102,7 @@ def test_a_noisier_imu_raises_the_excitation_it_learns_from():
     alone then swings more than ``identify_min_torque``'s default, and only the threshold's
     share of the measured noise (2.25 times its swing) keeps it from learning (with that share
     at 0 the estimate runs off to 0.17–0.26 of k_b); on paper_cycle's stiff ground the same IMU
-    still learns the ground within 10 % (measured 0.4 %, 1.6 %)."""
+    still learns the ground within 10 % (measured 0.2 %, 2.7 %)."""
     k, c = estimates(_at_rest(imu_noise=4e-3, seconds=60.0))
     assert np.all(k == K_FILE) and np.all(c == C_FILE)
     run = run_plant(load_scenario("paper_cycle"),
@@ -116,7 +116,7 @@ def test_a_noisier_imu_raises_the_excitation_it_learns_from():
 def test_feel_on_an_identified_ground_is_the_feel_on_the_known_one(factor):
     """The soil's feel of the coupled design identifying the ground against the same design
     told the plant's ground in the first cycle, within the issue's 0.02 (measured 0.980 against
-    0.979 on 0.5×, 0.922 against 0.934 on 2×: on the stiff ground the first part of the dig,
+    0.980 on 0.5×, 0.921 against 0.935 on 2×: on the stiff ground the first part of the dig,
     before the estimate's first sample, runs on the file's values, half the ground's, and the
     estimate's first jump hands the soil's part to the IMU for a moment; 0.897 without that
     hand-over; over a shift the gap closes, see the next test)."""
@@ -172,8 +172,8 @@ def test_the_estimate_is_the_same_whatever_the_seat_s_conditioning():
 def test_at_the_study_s_conditioning_the_ground_is_found_as_at_10_20_hz(factor):
     """bucket_impact at the unit's default conditioning (the study's 1:3 Hz, which attenuates
     the base's rocking by 8 to 23 dB): the identified ground ends within 10 % (measured k +0.3 %,
-    c +2.1 % on 0.5×; +3.0 %, +3.7 % on 2×) and the feel within 0.02 of the design told the
-    ground (0.478 against 0.423; 0.440 against 0.433). On one signal path shared with the seat
+    c −1.2 % on 0.5×; −1.3 %, −6.4 % on 2×) and the feel within 0.02 of the design told the
+    ground (0.479 against 0.422; 0.438 against 0.434). On one signal path shared with the seat
     the same runs ended c −63 % and +23 %, the soft ground's feel at 0.183."""
     scenario = load_scenario("bucket_impact")
     k_b, c_b = factor * K_FILE, factor * C_FILE
@@ -192,9 +192,8 @@ def test_at_the_study_s_conditioning_the_ground_is_found_as_at_10_20_hz(factor):
 def test_over_a_shift_the_identified_ground_keeps_the_known_grounds_feel():
     """The first four 30 s cycles of shift_10min on the stiff ground (2×), where the first
     cycle's dig runs partly on the file's values: over them the identified design's soil
-    correlation is within 0.02 of the design told the ground (measured 0.889 against 0.886,
-    on the file's ground 0.837; over all twenty cycles 0.883 against 0.882; without the noise
-    correction 0.886 and 0.879)."""
+    correlation is within 0.02 of the design told the ground (measured 0.887 against 0.887,
+    on the file's ground 0.834; over all twenty cycles 0.882 against 0.882)."""
     factor = 2.0
     run = run_plant(replace(load_scenario("shift_10min"), duration=120.0),
                     overrides={"k_b": factor * K_FILE, "c_b": factor * C_FILE})
@@ -354,8 +353,8 @@ class SeatSlave:
 def test_a_master_stepping_slower_than_the_unit_still_teaches_it(stride, k_bound, c_bound):
     """An OEM master at 10 ms and 20 ms communication steps: the unit runs two or four internal
     steps on each step's inputs, which repeat by design, not as a frozen sensor would; the
-    estimate of paper_cycle's stiff ground still comes within the bounds (measured k 0.7 % and
-    c 4.5 % at 10 ms, 1.3 % and 6.0 % at 20 ms, where the master samples the rocking at 50 Hz;
+    estimate of paper_cycle's stiff ground still comes within the bounds (measured k 0.6 % and
+    c 6.9 % at 10 ms, 1.3 % and 8.4 % at 20 ms, where the master samples the rocking at 50 Hz;
     the pendulum form's regressors hold no gyro noise, and the gyro's form's noise measured
     between new samples is scaled by the hold; that form alone ended c 15 % off at 20 ms). A
     frozen IMU on the slower master still freezes the estimate."""
