@@ -44,8 +44,8 @@ across steps, not an integrator's stage value.
 
 State ``x`` (see :func:`plant_state_layout`): ``q``, ``q̇`` (n each), valve velocity ``v`` and oil
 column deflection ``s`` (n − 1 each), payload mass (these five RK4-integrated), the force
-estimate's lag (its two outputs and the force last seen), the last good input (n − 1) and the
-noise generator's state (:mod:`models.plant.sensors`).
+estimate's and the inclinometer's lags (their outputs and the inputs last seen), the last good
+input (n − 1) and the noise generator's state (:mod:`models.plant.sensors`).
 """
 
 from __future__ import annotations
@@ -75,13 +75,13 @@ from models.plant.hydraulics import (
     valve_rate,
 )
 from models.plant.sensors import (
-    FORCE_LAG_SIZE,
     INTEGER_NOISE_FIELDS,
     NOISE_FIELDS,
     NOISE_RANGES,
+    SENSOR_LAG_SIZE,
     SensorNoise,
     gaussians,
-    lagged_force,
+    lagged_sample,
     seed_state,
 )
 from models.plant.soil import SOIL_FIELDS, SOIL_RANGES, Soil, tip_soil
@@ -119,7 +119,7 @@ LENGTH_RANGE = (-100.0, 100.0)
 
 
 def plant_state_layout(n: int) -> VectorLayout:
-    """The parts of the plant's state ``x`` (n links); those before ``force_lag`` are
+    """The parts of the plant's state ``x`` (n links); those before ``sensor_lag`` are
     integrated by RK4."""
     layout = VectorLayout()
     layout.add("q", n)
@@ -127,16 +127,16 @@ def plant_state_layout(n: int) -> VectorLayout:
     layout.add("v", n - 1)
     layout.add("s", n - 1)
     layout.add("payload")
-    layout.add("force_lag", FORCE_LAG_SIZE)
+    layout.add("sensor_lag", SENSOR_LAG_SIZE)
     layout.add("held", n - 1)
     layout.add("rng")
     return layout
 
 
 def integrated_size(layout: VectorLayout) -> int:
-    """Entries of ``x`` the RK4 integrator carries: everything before the force estimate's
-    lag (which is stepped exactly once per step, :func:`_outputs`)."""
-    return layout.slices["force_lag"].start
+    """Entries of ``x`` the RK4 integrator carries: everything before the sensors' lags
+    (which are stepped exactly once per step, :func:`_outputs`)."""
+    return layout.slices["sensor_lag"].start
 
 
 class _Table:
@@ -426,23 +426,25 @@ def _output_variables(machine: Machine) -> tuple[Variable, ...]:
 
 
 def _outputs(f: PlantFunctions) -> ca.Function:
-    """``outputs(z, lag, r, status, p) -> (y, lag_next, r_next)``: the force estimate's lag
-    stepped, then sensors and truth at the integrated state z.
+    """``outputs(z, lag, r, status, p) -> (y, lag_next, r_next)``: sensors and truth at the
+    integrated state z, the force estimate's and the inclinometer's lags stepped.
 
-    The lag is the exact solution of ``T·l̇ = F − l`` over the step for the reported force
-    linear between the step's ends (the force is evaluated once per step, not in every RK4
-    stage, and the start's is carried in ``lag``), so the estimate is a time constant late, as
-    its description says, not the half step earlier that the end's force held would make it."""
+    Each lag is the exact solution of ``T·l̇ = v − l`` over the step for its input linear
+    between the step's ends (the force is evaluated once per step, not in every RK4 stage; the
+    start's input is carried in ``lag``), so each sensor is a time constant late, as its
+    description says, not the half step earlier that the end's value held would make it. The
+    inclinometer's lag filters its noise too (a sensor's own low-pass); the force estimate's
+    noise comes after its lag."""
     n = f.machine.n
     lay = plant_state_layout(n)
     P = f.table.by_name
     p = f.table.p
     z = ca.SX.sym("z", integrated_size(lay))
-    lag = ca.SX.sym("lag", FORCE_LAG_SIZE)
+    lag = ca.SX.sym("lag", SENSOR_LAG_SIZE)
     r = ca.SX.sym("r")
     status = ca.SX.sym("status")
     _, ddq, F, F_soil, tau, depth, outflow, load, contact = f.rates(z, ca.SX.zeros(n - 1), p)
-    force = lagged_force(lag[:2], lag[2:], F, P["force_lag"])
+    force = lagged_sample(lag[:2], lag[2:4], F, P["force_lag"])
     noise, r_next = gaussians(r, n + 3)
     Z = lay.view(z)
     q, dq = Z["q"], Z["dq"]
@@ -451,6 +453,8 @@ def _outputs(f: PlantFunctions) -> ca.Function:
     angles = [tilt] + [q[k] for k in range(1, n)]
     sigma_q = [P["sigma_inclinometer"]] + [P["sigma_encoder"]] * (n - 1)
     q_meas = [angles[k] + sigma_q[k] * noise[k] for k in range(n)]
+    reading = q_meas[0]
+    q_meas[0] = lagged_sample(lag[4], lag[5], reading, P["inclinometer_lag"])
     y = ca.vertcat(
         *q_meas,
         force[0] + P["force_bias_x"] + P["sigma_force"] * noise[n],
@@ -462,7 +466,7 @@ def _outputs(f: PlantFunctions) -> ca.Function:
         status,
     )
     return ca.Function("plant_outputs", [z, lag, r, status, p],
-                       [y, ca.vertcat(force, F), r_next])
+                       [y, ca.vertcat(force, F, q_meas[0], reading), r_next])
 
 
 def _init(f: PlantFunctions) -> ca.Function:
@@ -499,7 +503,8 @@ def _init(f: PlantFunctions) -> ca.Function:
         "q": q,
         "s": s,
         "payload": payload,
-        "force_lag": ca.repmat(ca.vertcat(0.0, -payload * P["gravity"]), 2, 1),
+        "sensor_lag": ca.vertcat(ca.repmat(ca.vertcat(0.0, -payload * P["gravity"]), 2, 1),
+                                 q1, q1),
         "rng": seed_state(P["seed"]),
     })
     c = ca.SX(STEP_SIZE / f.substeps)
@@ -530,16 +535,16 @@ def _held_input(u: ca.SX, held: ca.SX) -> tuple[ca.SX, ca.SX]:
 
 
 def _in_range(f: PlantFunctions) -> ca.Function:
-    """``in_range(z, y, lag)``: 1 when every entry of the step's end (state, outputs, force
-    lag) is within ``FINITE_LIMIT``."""
+    """``in_range(z, y, lag)``: 1 when every entry of the step's end (state, outputs, sensor
+    lags) is within ``FINITE_LIMIT``."""
     n_z = integrated_size(plant_state_layout(f.machine.n))
     parts = [ca.SX.sym(name, size) for name, size in
-             (("z", n_z), ("y", len(output_names(f.machine.n))), ("lag", FORCE_LAG_SIZE))]
+             (("z", n_z), ("y", len(output_names(f.machine.n))), ("lag", SENSOR_LAG_SIZE))]
     return ca.Function("plant_in_range", parts, [_all(_bounded(ca.vertcat(*parts)))])
 
 
 def _held(outputs: ca.Function, start, lag, r, status, p):
-    """The state the step started from, its outputs (``status`` bit 2) and its force lag: what
+    """The state the step started from, its outputs (``status`` bit 2) and its sensor lags: what
     a step reports that would leave the finite range.
 
     The held outputs are within the range whenever the start was a step's end (checked then);
@@ -548,8 +553,8 @@ def _held(outputs: ca.Function, start, lag, r, status, p):
     start's for the lag."""
     y_held, lag_held, _ = outputs(start, lag, r, status + float(STATUS_STATE_HELD), p)
     n_y = y_held.numel()
-    v = ca.SX.sym("v", n_y + FORCE_LAG_SIZE)
-    fallback = ca.SX.sym("fallback", n_y + FORCE_LAG_SIZE)
+    v = ca.SX.sym("v", n_y + SENSOR_LAG_SIZE)
+    fallback = ca.SX.sym("fallback", n_y + SENSOR_LAG_SIZE)
     bounded_or = ca.Function("plant_bounded_or", [v, fallback], [_bounded_or(v, fallback)])
     held = bounded_or(ca.vertcat(y_held, lag_held), ca.vertcat(ca.MX.zeros(n_y), lag))
     return start, held[:n_y], held[n_y:]
@@ -557,7 +562,7 @@ def _held(outputs: ca.Function, start, lag, r, status, p):
 
 def _step(f: PlantFunctions) -> ca.Function:
     """``step(x, u, p, c) -> (x_next, y)``: the input checked, ``substeps`` RK4 sub-steps, the
-    force estimate's lag, then the outputs; the state held (:func:`_held`) when the state or
+    sensors' lags, then the outputs; the state held (:func:`_held`) when the state or
     any output would leave the finite range."""
     n = f.machine.n
     lay = plant_state_layout(n)
@@ -573,7 +578,7 @@ def _step(f: PlantFunctions) -> ca.Function:
     z = start
     for _ in range(f.substeps):
         z = rk4(z, good, p)
-    lag, r = x[lay.slices["force_lag"]], x[lay.index("rng")]
+    lag, r = x[lay.slices["sensor_lag"]], x[lay.index("rng")]
     outputs = _outputs(f)
     y, lag_next, r_next = outputs(z, lag, r, status, p)
     ok = _in_range(f)(z, y, lag_next)

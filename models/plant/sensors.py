@@ -9,7 +9,8 @@ A seed (an integer 0 … 2³¹ − 2) is mapped to the first state through a qua
 scramble modulo the prime 67 108 859 (< 2²⁶, so squares are exact too), so nearby seeds start
 streams that are not simple multiples of each other.
 
-The bucket force estimate's first-order lag is stepped here too (:func:`lagged_force`).
+The sensors' first-order lags (the bucket force estimate's, the inclinometer's) are stepped here
+too (:func:`lagged_sample`).
 """
 
 from __future__ import annotations
@@ -30,17 +31,18 @@ WARM_UP = 4
 
 @dataclass(frozen=True)
 class SensorNoise:
-    """Scenario sensor noise (standard deviations), the force estimate's lag and biases.
+    """Scenario sensor noise (standard deviations), the sensors' lags and biases.
 
     Defaults: a 16-bit absolute encoder's noise (5e-5 rad ≈ 0.003°), a MEMS inclinometer
-    (1e-4 rad), a pressure-based bucket force estimate (250 N noise, 10 ms lag, biases of
-    300 N and −500 N: transducers of ±0.25 % of a 40 MPa range on the cylinders' areas, and the
-    cylinders' seal friction, seen at the tip through the levers) and a MEMS gyro (2e-3 rad/s,
-    bias 1e-3 rad/s).
+    (1e-4 rad, no filter of its own), a pressure-based bucket force estimate (250 N noise,
+    10 ms lag, biases of 300 N and −500 N: transducers of ±0.25 % of a 40 MPa range on the
+    cylinders' areas, and the cylinders' seal friction, seen at the tip through the levers) and
+    a MEMS gyro (2e-3 rad/s, bias 1e-3 rad/s).
     """
 
     encoder: float = 5e-5
     inclinometer: float = 1e-4
+    inclinometer_lag: float = 0.0
     force: float = 250.0
     force_lag: float = 0.01
     force_bias_x: float = 300.0
@@ -56,6 +58,8 @@ NOISE_FIELDS = {
     "encoder": ("sigma_encoder", "rad", "standard deviation of the joint encoders' noise"),
     "inclinometer": ("sigma_inclinometer", "rad", "standard deviation of the base pitch"
                      " inclinometer's noise (q1)"),
+    "inclinometer_lag": ("inclinometer_lag", "s", "time constant of the inclinometer's own"
+                         " first-order low-pass (0: none), on its reading with its noise"),
     "force": ("sigma_force", "N", "standard deviation of the bucket force estimate's noise"),
     "force_lag": ("force_lag", "s", "time constant of the bucket force estimate's lag"),
     "force_bias_x": ("force_bias_x", "N", "constant bias of the bucket force estimate, x"),
@@ -69,6 +73,7 @@ NOISE_FIELDS = {
 NOISE_RANGES = {
     "encoder": (0.0, 1.0),
     "inclinometer": (0.0, 1.0),
+    "inclinometer_lag": (0.0, 10.0),
     "force": (0.0, 1e7),
     "force_lag": (0.0, 10.0),
     "force_bias_x": (-1e7, 1e7),
@@ -83,19 +88,20 @@ SIGNED_NOISE_FIELDS = frozenset(field for field, (low, _) in NOISE_RANGES.items(
 INTEGER_NOISE_FIELDS = frozenset({"seed"})
 
 
-#: Entries of the force estimate's lag state: the lagged force (x, y), then the true force it
-#: was last stepped with.
-FORCE_LAG_SIZE = 4
+#: Entries of the sensors' lag state: the force estimate's output (x, y) and the true force it
+#: was last stepped with (x, y), then the inclinometer's output and the reading it was last
+#: stepped with.
+SENSOR_LAG_SIZE = 6
 
 
-def lagged_force(lagged: ca.SX, last: ca.SX, force: ca.SX, time_constant: ca.SX) -> ca.SX:
-    """The first-order lag ``T·l̇ = F − l`` stepped exactly over one step (``STEP_SIZE``) for a
-    force linear from ``last`` to ``force``: the lag's delay is ``T`` at every frequency the step
-    resolves (holding the end's force instead would make it half a step shorter). ``T = 0``
-    gives the force itself, bit for bit."""
+def lagged_sample(lagged: ca.SX, last: ca.SX, value: ca.SX, time_constant: ca.SX) -> ca.SX:
+    """The first-order lag ``T·l̇ = v − l`` stepped exactly over one step (``STEP_SIZE``) for an
+    input linear from ``last`` to ``value``: the lag's delay is ``T`` at every frequency the step
+    resolves (holding the end's value instead would make it half a step shorter). ``T = 0``
+    gives the value itself, bit for bit."""
     x = STEP_SIZE / time_constant
     behind = -ca.expm1(-x) / x
-    return force + ca.exp(-x) * (lagged - last) - behind * (force - last)
+    return value + ca.exp(-x) * (lagged - last) - behind * (value - last)
 
 
 def lcg_next(x: ca.SX) -> ca.SX:

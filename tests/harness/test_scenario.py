@@ -82,6 +82,12 @@ def test_the_force_estimate_s_biases_may_be_negative_and_reach_the_plant(tmp_pat
     assert scenario.driver.deadband == 0.02
 
 
+def test_an_inclinometer_s_own_low_pass_reaches_the_plant_and_defaults_to_none(tmp_path):
+    assert load_scenario(write(tmp_path, BASE)).plant_overrides()["inclinometer_lag"] == 0.0
+    text = BASE.replace("[start]", "[noise]\ninclinometer_lag = 0.02\n[start]")
+    assert load_scenario(write(tmp_path, text)).plant_overrides()["inclinometer_lag"] == 0.02
+
+
 def test_the_site_s_ground_reaches_the_plant_and_defaults_to_the_machine_file_s(tmp_path):
     default = load_scenario(write(tmp_path, BASE))
     base = default.machine.base
@@ -144,6 +150,8 @@ def test_a_machine_path_relative_to_the_scenario(tmp_path):
         ("[start]", "[soil]\nclay = true\n[start]", r"soil: unknown key 'clay'"),
         ("[start]", "[noise]\nforce_lag = -0.01\n[start]",
          r"noise: field 'force_lag': expected a number ≥ 0, got -0.01"),
+        ("[start]", "[noise]\ninclinometer_lag = -0.02\n[start]",
+         r"noise: field 'inclinometer_lag': expected a number ≥ 0, got -0.02"),
         ("[start]", "[noise]\nseed = 4\n[start]", r"noise: unknown key 'seed'"),
         ("[start]", "[repeat]\nperiod = 5.0\ncount = 2\n[start]",
          r"timeline\[2\]: field 't_end': expected at most the repeat period \(5.0 s\)"),

@@ -89,7 +89,7 @@ def test_the_force_estimate_is_the_true_force_through_a_first_order_lag(lag):
     scenario = dataclasses.replace(load_scenario("paper_cycle"), duration=10.0)
     s = run_plant(scenario, overrides={"force_lag": lag, "sigma_force": 0.0,
                                        "force_bias_x": 0.0, "force_bias_y": 0.0}).signals
-    t = s["t"].to_numpy()
+    t = s["t"].to_numpy() - s["t"].iloc[0]  # lsim starts from X0 at t = 0
     system = signal.StateSpace([[-1.0 / lag]], [[1.0 / lag]], [[1.0]], [[0.0]])
     for axis in ("x", "y"):
         estimate, truth = s[f"F_{axis}"].to_numpy(), s[f"true_F_{axis}"].to_numpy()
@@ -100,6 +100,25 @@ def test_the_force_estimate_is_the_true_force_through_a_first_order_lag(lag):
         held = np.abs(estimate - signal.lsim(system, np.r_[truth[1:], truth[-1]], t,
                                              X0=[estimate[0]], interp=False)[1])
         assert held.max() > 5e-3 * span
+
+
+def test_the_inclinometer_s_own_low_pass_lags_its_reading_and_its_noise():
+    """``inclinometer_lag`` (20 ms): the reading over a dig, noise included, is the same seed's
+    unlagged reading through ``1/(T s + 1)`` as scipy's ``lsim`` integrates it for an input
+    linear between samples, to 1e-12 of the reading's range (measured 1e-15); the encoders and
+    the force estimate are untouched, bit for bit. The default is no lag."""
+    assert next(v for v in MODEL.parameters if v.name == "inclinometer_lag").start == 0.0
+    scenario = dataclasses.replace(load_scenario("paper_cycle"), duration=10.0)
+    plain = run_plant(scenario).signals
+    lagged = run_plant(scenario, overrides={"inclinometer_lag": 0.02}).signals
+    t, reading = plain["t"].to_numpy() - plain["t"].iloc[0], plain["q1"].to_numpy()
+    system = signal.StateSpace([[-50.0]], [[50.0]], [[1.0]], [[0.0]])
+    _, expected, _ = signal.lsim(system, reading, t, X0=[lagged["q1"].iloc[0]], interp=True)
+    span = np.ptp(reading)
+    assert np.abs(lagged["q1"].to_numpy() - expected).max() < 1e-12 * span
+    assert np.abs(lagged["q1"].to_numpy() - reading).max() > 0.05 * span
+    untouched = NAMES[1:MACHINE.n + 3]
+    np.testing.assert_array_equal(lagged[untouched].to_numpy(), plain[untouched].to_numpy())
 
 
 def test_a_force_estimate_without_lag_is_the_true_force_plus_bias_and_noise():

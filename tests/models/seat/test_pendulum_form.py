@@ -167,32 +167,16 @@ def test_fine_grading_s_stiff_ground_is_found_near_the_bound_of_both_sensors():
     assert abs(errors.mean()) <= 2.0 * bound.c_b
 
 
-def first_order_lag_samples(x: np.ndarray, lag: float) -> np.ndarray:
-    """A continuous first-order lag on a signal linear between its samples, sampled (exact
-    for that input, its delay at DC ``lag``), starting at rest."""
-    pole = np.exp(-H / lag)
-    ratio = lag / H
-    b0, b1 = 1.0 - ratio * (1.0 - pole), ratio * (1.0 - pole) - pole
-    out = np.empty_like(x)
-    previous_in, previous_out = x[0], x[0]
-    for i, value in enumerate(x):
-        previous_out = pole * previous_out + b0 * value + b1 * previous_in
-        previous_in = value
-        out[i] = previous_out
-    return out
-
-
 def test_a_plant_s_lagged_inclinometer_is_found_when_the_unit_is_told():
-    """paper_cycle's stiff ground with the plant's inclinometer reading passed through a 20 ms
-    first-order lag (exact for a reading linear between samples): told the lag, ``c_b`` ends
-    within 10 % (measured −4.4 %); not told, beyond 30 % (+62 %). The gyro's form, which
-    reads the inclinometer only below 0.08 Hz, does not mind (+0.3 % either way)."""
+    """paper_cycle's stiff ground with the plant's inclinometer behind a 20 ms first-order
+    low-pass of its own (``inclinometer_lag``, on its reading and noise): told the lag, ``c_b``
+    ends within 10 % (measured −5.1 %); not told, beyond 30 % (+61 %). The gyro's form, which
+    reads the inclinometer only below 0.08 Hz, does not mind (−1.2 % either way)."""
     scenario = load_scenario("paper_cycle")
     machine = scenario.machine
     k_b, c_b = 2.0 * machine.base.k_b, 2.0 * machine.base.c_b
-    run = run_plant(scenario, overrides={"k_b": k_b, "c_b": c_b})
-    u = run.signals[seat_input_columns(machine.n)].to_numpy(float).copy()
-    u[:, 0] = first_order_lag_samples(u[:, 0], 0.02)
+    run = run_plant(scenario, overrides={"k_b": k_b, "c_b": c_b, "inclinometer_lag": 0.02})
+    u = run.signals[seat_input_columns(machine.n)].to_numpy(float)
     design = {"coupled": 1, "F_lag": 0.01, "cond_pass_hz": 10.0, "cond_stop_hz": 20.0,
               "base_identify": 1}
 
