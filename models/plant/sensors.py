@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from models.sampling import STEP_SIZE
+from models.seat.base_pitch import INCLINOMETER_LAG_DESCRIPTION, INCLINOMETER_LAG_RANGE
 
 MODULUS = 2147483647.0
 MULTIPLIER = 48271.0
@@ -58,8 +59,7 @@ NOISE_FIELDS = {
     "encoder": ("sigma_encoder", "rad", "standard deviation of the joint encoders' noise"),
     "inclinometer": ("sigma_inclinometer", "rad", "standard deviation of the base pitch"
                      " inclinometer's noise (q1)"),
-    "inclinometer_lag": ("inclinometer_lag", "s", "time constant of the inclinometer's own"
-                         " first-order low-pass (0: none), on its reading with its noise"),
+    "inclinometer_lag": ("inclinometer_lag", "s", INCLINOMETER_LAG_DESCRIPTION),
     "force": ("sigma_force", "N", "standard deviation of the bucket force estimate's noise"),
     "force_lag": ("force_lag", "s", "time constant of the bucket force estimate's lag"),
     "force_bias_x": ("force_bias_x", "N", "constant bias of the bucket force estimate, x"),
@@ -69,11 +69,12 @@ NOISE_FIELDS = {
     "seed": ("seed", None, "seed of the sensor noise (an integer 0 … 2³¹ − 2)"),
 }
 #: The declared range (FMU min, max) of each field of :class:`SensorNoise`: deviations and biases
-#: a thousand times or more the defaults', a lag up to 10 s (0: none), the seed 0 … 2³¹ − 2.
+#: a thousand times or more the defaults', the force estimate's lag up to 10 s and the
+#: inclinometer's to 1 s (0: none), the seed 0 … 2³¹ − 2.
 NOISE_RANGES = {
     "encoder": (0.0, 1.0),
     "inclinometer": (0.0, 1.0),
-    "inclinometer_lag": (0.0, 10.0),
+    "inclinometer_lag": INCLINOMETER_LAG_RANGE,
     "force": (0.0, 1e7),
     "force_lag": (0.0, 10.0),
     "force_bias_x": (-1e7, 1e7),

@@ -40,6 +40,14 @@ from models.machine_parameters import machine_variables
 STATE_SIZE = 2
 
 
+#: The inclinometer's own first-order low-pass, as the seat unit is told it and as the plant
+#: gives its sensor one (one name, range and description in both FMUs); with it the ground's
+#: identification lags the rest of the base's equation alike (models/README.md §4.3).
+INCLINOMETER_LAG_DESCRIPTION = ("time constant of the inclinometer's own first-order low-pass,"
+                                " if it has one (0: it reads the pendulum as it swings)")
+INCLINOMETER_LAG_RANGE = (0.0, 1.0)
+
+
 def pitch_parameters(machine: Machine) -> tuple[Variable, ...]:
     """The inclinometer's position (the machine's, under the plant's names: the seat point by
     default; (0, 0) for one that reads the tilt alone), the blend's time constant, the
@@ -48,10 +56,8 @@ def pitch_parameters(machine: Machine) -> tuple[Variable, ...]:
         *machine_variables(machine, ("inclinometer",)),
         _par("pitch_blend_time", "time constant of the blend of the inclinometer's tilt (below"
              " 1/(2 pi tau)) with the integrated IMU rate (above)", 2.0, "s", lo=0.01, hi=600),
-        _par("inclinometer_lag", "time constant of the inclinometer's own first-order"
-             " low-pass, if it has one (0: it reads the pendulum as it swings); the ground's"
-             " identification then lags the rest of the base's equation alike", 0.0, "s", lo=0,
-             hi=1.0),
+        _par("inclinometer_lag", INCLINOMETER_LAG_DESCRIPTION, 0.0, "s",
+             lo=INCLINOMETER_LAG_RANGE[0], hi=INCLINOMETER_LAG_RANGE[1]),
         _par("q1_reading_margin", "extra range of the inclinometer's reading q[1] beyond the"
              " base's pitch range and q_margin: a pendulum also reads the horizontal"
              " acceleration (0.5 rad: half a g)", 0.5, "rad", lo=0, hi=3),
