@@ -105,8 +105,8 @@ def test_the_force_estimate_is_the_true_force_through_a_first_order_lag(lag):
 def test_the_inclinometer_s_own_low_pass_lags_its_reading_and_its_noise():
     """``inclinometer_lag`` (20 ms): the reading over a dig, noise included, is the same seed's
     unlagged reading through ``1/(T s + 1)`` as scipy's ``lsim`` integrates it for an input
-    linear between samples, to 1e-12 of the reading's range (measured 1e-15); the encoders and
-    the force estimate are untouched, bit for bit. The default is no lag."""
+    linear between samples, to 1e-12 of the reading's range (measured 1e-16); the encoders, the
+    force estimate and the IMU are untouched, bit for bit. The default is no lag."""
     assert next(v for v in MODEL.parameters if v.name == "inclinometer_lag").start == 0.0
     scenario = dataclasses.replace(load_scenario("paper_cycle"), duration=10.0)
     plain = run_plant(scenario).signals
