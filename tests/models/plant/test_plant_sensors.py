@@ -121,6 +121,28 @@ def test_the_inclinometer_s_own_low_pass_lags_its_reading_and_its_noise():
     np.testing.assert_array_equal(lagged[untouched].to_numpy(), plain[untouched].to_numpy())
 
 
+def test_the_plant_fmu_lags_its_inclinometer_as_the_python_reference_does():
+    """Through fmpy, ExcavatorPlant.fmu with ``inclinometer_lag`` 20 ms and ``force_lag`` 30 ms
+    on a second of smooth commands: every output equals the Python reference with the same
+    parameters to 1e-12, and the lagged reading differs from the unlagged one (the parameter
+    reaches the generated C)."""
+    t = np.arange(200) * 0.005
+    u = 0.05 * np.column_stack([np.sin(2 * np.pi * t), np.cos(3 * t), -np.sin(5 * t)])
+    lags = {"inclinometer_lag": 0.02, "force_lag": 0.03}
+    slave = open_slave(build(MODEL)[1], "plant-lags")
+    start(slave, dict(zip(vrs(MODEL, lags), lags.values(), strict=True)))
+    try:
+        y = run_slave(slave, MODEL, u)
+    finally:
+        slave.fmu.terminate()
+        slave.fmu.freeInstance()
+    reference = MODEL.simulate(u, MODEL.parameter_vector(lags))
+    scale = np.maximum(1.0, np.abs(reference).max(axis=0))
+    assert (np.abs(y - reference) <= 1e-12 * scale).all()
+    unlagged = MODEL.simulate(u)[:, COLUMNS["q1"]]
+    assert np.abs(y[:, COLUMNS["q1"]] - unlagged).max() > 1e-5
+
+
 def test_a_force_estimate_without_lag_is_the_true_force_plus_bias_and_noise():
     """``force_lag = 0`` (a load cell at the tip, or a scenario that wants no lag): the noise-
     and bias-free estimate equals the true force on every step of a dig, bit for bit, in the
