@@ -83,6 +83,7 @@ from models.plant.sensors import (
     gaussians,
     lagged_sample,
     seed_state,
+    sensor_lag_layout,
 )
 from models.plant.soil import SOIL_FIELDS, SOIL_RANGES, Soil, tip_soil
 from models.plant.tracks import linear_moment_for, track_moment
@@ -444,7 +445,8 @@ def _outputs(f: PlantFunctions) -> ca.Function:
     r = ca.SX.sym("r")
     status = ca.SX.sym("status")
     _, ddq, F, F_soil, tau, depth, outflow, load, contact = f.rates(z, ca.SX.zeros(n - 1), p)
-    force = lagged_sample(lag[:2], lag[2:4], F, P["force_lag"])
+    L = sensor_lag_layout().view(lag)
+    force = lagged_sample(L["force"], L["force_last"], F, P["force_lag"])
     noise, r_next = gaussians(r, n + 3)
     Z = lay.view(z)
     q, dq = Z["q"], Z["dq"]
@@ -454,7 +456,7 @@ def _outputs(f: PlantFunctions) -> ca.Function:
     sigma_q = [P["sigma_inclinometer"]] + [P["sigma_encoder"]] * (n - 1)
     q_meas = [angles[k] + sigma_q[k] * noise[k] for k in range(n)]
     reading = q_meas[0]
-    q_meas[0] = lagged_sample(lag[4], lag[5], reading, P["inclinometer_lag"])
+    q_meas[0] = lagged_sample(L["tilt"], L["tilt_last"], reading, P["inclinometer_lag"])
     y = ca.vertcat(
         *q_meas,
         force[0] + P["force_bias_x"] + P["sigma_force"] * noise[n],
@@ -466,7 +468,9 @@ def _outputs(f: PlantFunctions) -> ca.Function:
         status,
     )
     return ca.Function("plant_outputs", [z, lag, r, status, p],
-                       [y, ca.vertcat(force, F, q_meas[0], reading), r_next])
+                       [y, sensor_lag_layout().assemble({"force": force, "force_last": F,
+                                                         "tilt": q_meas[0],
+                                                         "tilt_last": reading}), r_next])
 
 
 def _init(f: PlantFunctions) -> ca.Function:
@@ -499,12 +503,13 @@ def _init(f: PlantFunctions) -> ca.Function:
     ratio = ca.fmin(ca.fmax(held / relief, -0.999), 0.999)
     pressure = inverse_saturation(ratio)
     s = pressure * relief / f.table.joints("k_h", n)
+    rest_force = ca.vertcat(0.0, -payload * P["gravity"])
     x0 = lay.assemble({
         "q": q,
         "s": s,
         "payload": payload,
-        "sensor_lag": ca.vertcat(ca.repmat(ca.vertcat(0.0, -payload * P["gravity"]), 2, 1),
-                                 q1, q1),
+        "sensor_lag": sensor_lag_layout().assemble({
+            "force": rest_force, "force_last": rest_force, "tilt": q1, "tilt_last": q1}),
         "rng": seed_state(P["seed"]),
     })
     c = ca.SX(STEP_SIZE / f.substeps)

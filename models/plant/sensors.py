@@ -22,6 +22,7 @@ import casadi as ca
 
 from models.sampling import STEP_SIZE
 from models.seat.base_pitch import INCLINOMETER_LAG_DESCRIPTION, INCLINOMETER_LAG_RANGE
+from models.vector_layout import VectorLayout
 
 MODULUS = 2147483647.0
 MULTIPLIER = 48271.0
@@ -89,10 +90,18 @@ SIGNED_NOISE_FIELDS = frozenset(field for field, (low, _) in NOISE_RANGES.items(
 INTEGER_NOISE_FIELDS = frozenset({"seed"})
 
 
-#: Entries of the sensors' lag state: the force estimate's output (x, y) and the true force it
-#: was last stepped with (x, y), then the inclinometer's output and the reading it was last
-#: stepped with.
-SENSOR_LAG_SIZE = 6
+def sensor_lag_layout() -> VectorLayout:
+    """The sensors' lag state: the force estimate's output (x, y) and the true force it was last
+    stepped with, the inclinometer's output and the reading it was last stepped with."""
+    layout = VectorLayout()
+    layout.add("force", 2)
+    layout.add("force_last", 2)
+    layout.add("tilt")
+    layout.add("tilt_last")
+    return layout
+
+
+SENSOR_LAG_SIZE = sensor_lag_layout().size
 
 
 def lagged_sample(lagged: ca.SX, last: ca.SX, value: ca.SX, time_constant: ca.SX) -> ca.SX:

@@ -79,6 +79,14 @@ def test_the_force_estimate_has_its_bias_noise_and_lag():
     np.testing.assert_allclose(y[:, COLUMNS["F_y"]], weight, rtol=1e-9)
 
 
+def lsim_lagged(x: np.ndarray, t: np.ndarray, lag: float, start: float,
+                interp: bool = True) -> np.ndarray:
+    """``x`` through ``1/(lag·s + 1)`` from ``start`` at the record's first sample, as scipy's
+    ``lsim`` integrates it (``interp``: linear between samples, else held from each one)."""
+    system = signal.StateSpace([[-1.0 / lag]], [[1.0 / lag]], [[1.0]], [[0.0]])
+    return signal.lsim(system, x, t - t[0], X0=[start], interp=interp)[1]
+
+
 @pytest.mark.parametrize("lag", [0.01, 0.05])
 def test_the_force_estimate_is_the_true_force_through_a_first_order_lag(lag):
     """Noise- and bias-free, the estimate over a dig is the true force through ``1/(T s + 1)``
@@ -89,16 +97,15 @@ def test_the_force_estimate_is_the_true_force_through_a_first_order_lag(lag):
     scenario = dataclasses.replace(load_scenario("paper_cycle"), duration=10.0)
     s = run_plant(scenario, overrides={"force_lag": lag, "sigma_force": 0.0,
                                        "force_bias_x": 0.0, "force_bias_y": 0.0}).signals
-    t = s["t"].to_numpy() - s["t"].iloc[0]  # lsim starts from X0 at t = 0
-    system = signal.StateSpace([[-1.0 / lag]], [[1.0 / lag]], [[1.0]], [[0.0]])
+    t = s["t"].to_numpy()
     for axis in ("x", "y"):
         estimate, truth = s[f"F_{axis}"].to_numpy(), s[f"true_F_{axis}"].to_numpy()
-        _, expected, _ = signal.lsim(system, truth, t, X0=[estimate[0]], interp=True)
+        expected = lsim_lagged(truth, t, lag, estimate[0])
         span = np.ptp(truth)
         assert span > 1e4  # the dig is in the record
         assert np.abs(estimate - expected).max() < 1e-12 * span
-        held = np.abs(estimate - signal.lsim(system, np.r_[truth[1:], truth[-1]], t,
-                                             X0=[estimate[0]], interp=False)[1])
+        held = np.abs(estimate - lsim_lagged(np.r_[truth[1:], truth[-1]], t, lag, estimate[0],
+                                             interp=False))
         assert held.max() > 5e-3 * span
 
 
@@ -111,9 +118,8 @@ def test_the_inclinometer_s_own_low_pass_lags_its_reading_and_its_noise():
     scenario = dataclasses.replace(load_scenario("paper_cycle"), duration=10.0)
     plain = run_plant(scenario).signals
     lagged = run_plant(scenario, overrides={"inclinometer_lag": 0.02}).signals
-    t, reading = plain["t"].to_numpy() - plain["t"].iloc[0], plain["q1"].to_numpy()
-    system = signal.StateSpace([[-50.0]], [[50.0]], [[1.0]], [[0.0]])
-    _, expected, _ = signal.lsim(system, reading, t, X0=[lagged["q1"].iloc[0]], interp=True)
+    reading = plain["q1"].to_numpy()
+    expected = lsim_lagged(reading, plain["t"].to_numpy(), 0.02, lagged["q1"].iloc[0])
     span = np.ptp(reading)
     assert np.abs(lagged["q1"].to_numpy() - expected).max() < 1e-12 * span
     assert np.abs(lagged["q1"].to_numpy() - reading).max() > 0.05 * span
