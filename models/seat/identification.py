@@ -82,6 +82,18 @@ noise's information ``N`` accumulated under the same forgetting from the noise v
 measures on the raw rate and the chain's noise gains (:mod:`models.seat.imu_noise`); where the
 noise's share of the information exceeds :data:`NOISE_SHARE_MAX` the correction is scaled down
 to it (:func:`noise_corrected`).
+
+**The damping in use.** A short burst of rocking (a bucket's impact before its tracks lift)
+tells the stiffness long before the damping: the estimate's first jump can leave the damping
+tens of percent off for as long as the lift that follows holds the estimate. A model damped
+less than the machine rings where the machine does not, which costs the feel more than one
+damped too much. So until the damping has been told — its relative standard error
+``sqrt(σ_e² P_cc) / c`` below :data:`DAMPING_TOLD_ERROR`, ``σ_e²`` the running mean square of
+the normalised innovation (:func:`innovation_mean_square`) — the seat transfer takes the
+estimate or the prior's damping, whichever is larger; once told, the estimate
+(:func:`damping_in_use`). ``c_b_est`` is the damping in use. The error counts the band's
+samples as independent, which they are not, so it understates the error by a constant factor
+the threshold was chosen against.
 """
 
 from __future__ import annotations
@@ -143,6 +155,12 @@ DAMPING_FLOOR_TIME = 1e-12
 #: gyro's): the weighting's memory of a lifted or held spell has faded by then; the form's band
 #: restarts :data:`SETTLE_TIME` earlier.
 PENDULUM_WAIT = 1.0
+#: The damping's relative standard error (the least squares' ``σ_e² P_cc``, its samples counted
+#: as independent) above which the seat transfer takes no identified damping below the prior's
+#: (module docstring, "The damping in use").
+DAMPING_TOLD_ERROR = 0.3
+#: Averaging time of the running mean square of the normalised innovation, ``σ_e²`` (s).
+INNOVATION_TIME = 2.0
 #: Default bounds as multiples of the machine file's ``k_b``, ``c_b``.
 BOUND_FACTORS = (0.1, 10.0)
 
@@ -154,7 +172,9 @@ def state_layout() -> VectorLayout:
     y (high-pass, low-pass), the noise-corrected estimate, the noise's accumulated information
     (``N_φφ`` three entries, ``N_φy`` the stiffness's), the measured IMU noise variance and its
     sample count, the last two new raw IMU rates, the pendulum form's weighting and its band's
-    filters (tilt, rate and ``y``)."""
+    filters (tilt, rate and ``y``), the normalised innovation's running mean square, whether
+    the estimate has learnt from a sample, and whether the damping has been told
+    (:func:`damping_in_use`)."""
     layout = VectorLayout()
     layout.add("theta", 2)
     layout.add("cov", 4)
@@ -168,6 +188,9 @@ def state_layout() -> VectorLayout:
     layout.add("rates", 2)
     layout.add("pendulum", pendulum_form.STATE_SIZE)
     layout.add("pendulum_band", 3 * 4)
+    layout.add("innovation", 1)
+    layout.add("learnt", 1)
+    layout.add("damping_told", 1)
     return layout
 
 
@@ -402,16 +425,45 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
     settling, unsettled = unsettled_share(S["settling"], S["corrected"][0], corrected[0],
                                           K["settle_rate"], K["settle_on"], h)
     in_bounds = _bounded(corrected, bounds)
+    innovation = innovation_mean_square(S["innovation"], S["learnt"] > 0.5, error,
+                                        forget + ca.dot(phi, P_phi), learning, h)
+    learnt = ca.logic_or(S["learnt"] > 0.5, learning)
+    c_used, told = damping_in_use(in_bounds[1], S["damping_told"] > 0.5, learnt, innovation,
+                                  learned[5], bounds)
     return GroundEstimate(
-        k_b=in_bounds[0] * k0, c_b=in_bounds[1] * c0, unsettled=unsettled,
+        k_b=in_bounds[0] * k0, c_b=c_used * c0, unsettled=unsettled,
         state=ca.vertcat(learned, since_bad, settling, moments, band_next, corrected, info,
                          variance, count,
                          ca.if_else(base.rate_restart, ca.vertcat(base.raw_rate, base.raw_rate),
                                     ca.if_else(base.rate_fresh,
                                                ca.vertcat(base.raw_rate, S["rates"][0]),
                                                S["rates"])),
-                         equation.state, pendulum_band_next),
+                         equation.state, pendulum_band_next, innovation, learnt, told),
     )
+
+
+def innovation_mean_square(mean_square, learnt, error, predicted, learning, h: float):
+    """The running mean square, over :data:`INNOVATION_TIME`, of the normalised innovation
+    ``e² / (λ + φᵀPφ)`` of the samples learnt from (``predicted`` the denominator): the
+    regression's residual variance ``σ_e²``, from the first such sample (until then, while not
+    ``learnt``, it is that sample's)."""
+    sample = error * error / predicted
+    updated = ca.if_else(learnt, mean_square + (h / INNOVATION_TIME) * (sample - mean_square),
+                         sample)
+    return ca.if_else(learning, updated, mean_square)
+
+
+def damping_in_use(damping, told_before, learnt, innovation, cov_cc, bounds: ca.SX):
+    """``(c, told)``: the damping the seat transfer takes (relative to the prior, as ϑ) and
+    whether the data have told it. It is told, and stays told, once the estimate has learnt and
+    its relative standard error ``sqrt(σ_e² P_cc) / c`` is below :data:`DAMPING_TOLD_ERROR`;
+    until then the damping in use is the estimate or the prior's, whichever is larger (within
+    the bounds): a short burst of rocking tells the stiffness long before the damping, and a
+    model damped less than the machine rings where the machine does not (module docstring)."""
+    told = ca.logic_or(told_before, ca.logic_and(
+        learnt, innovation * cov_cc < (DAMPING_TOLD_ERROR * damping) ** 2))
+    untold = ca.fmax(damping, ca.fmin(1.0, bounds[3]))
+    return ca.if_else(told, damping, untold), told
 
 
 def on_the_spring(kern, stiffness_variance):

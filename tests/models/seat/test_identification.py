@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 from functools import cache
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -15,7 +16,13 @@ from harness.signals import seat_input_columns
 from harness.simulation.direct import run_plant, run_seat
 from models.fmu.registry import unit_model
 from models.machine import load_machine
-from models.seat.identification import SETTLE_TIME
+from models.seat.identification import (
+    DAMPING_TOLD_ERROR,
+    INNOVATION_TIME,
+    SETTLE_TIME,
+    damping_in_use,
+    innovation_mean_square,
+)
 from models.seat_filter import STATUS_FADING, STATUS_GLITCH, STATUS_GROUND_SETTLING
 from tests.helpers.fmu_support import build, open_slave, run_slave, vrs
 
@@ -173,7 +180,7 @@ def test_at_the_study_s_conditioning_the_ground_is_found_as_at_10_20_hz(factor):
     """bucket_impact at the unit's default conditioning (the study's 1:3 Hz, which attenuates
     the base's rocking by 8 to 23 dB): the identified ground ends within 10 % (measured k +0.3 %,
     c −1.2 % on 0.5×; −1.3 %, −6.4 % on 2×) and the feel within 0.02 of the design told the
-    ground (0.479 against 0.422; 0.438 against 0.434). On one signal path shared with the seat
+    ground (0.482 against 0.422; 0.438 against 0.434). On one signal path shared with the seat
     the same runs ended c −63 % and +23 %, the soft ground's feel at 0.183."""
     scenario = load_scenario("bucket_impact")
     k_b, c_b = factor * K_FILE, factor * C_FILE
@@ -441,3 +448,82 @@ def test_while_the_estimate_moves_the_soil_s_part_goes_to_the_imu_in_proportion(
     clear = np.abs(share - 0.01) > 1e-9  # the recomputation's rounding aside
     np.testing.assert_array_equal(reported[clear], (share >= 0.01)[clear])
     assert not ((without["status"].to_numpy().astype(int) & STATUS_GROUND_SETTLING) > 0).any()
+
+
+def test_a_burst_that_tells_the_stiffness_leaves_the_damping_on_the_file_s_until_it_is_told():
+    """bucket_impact's soft ground (0.5×), noise seed 4, at the study's conditioning: the
+    impact's burst of rocking (2.3–2.5 s) tells the stiffness (measured within 1 %) and leaves
+    the damping's estimate 36 % low, its relative standard error 0.84, before the lift holds the
+    estimate until 7.5 s. The damping in use stays the file's, twice the ground's, until the
+    data tell it, and the feel is within 0.02 of the design told the ground (measured 0.457
+    against 0.411; with the burst's damping in use, 0.354)."""
+    scenario = load_scenario("bucket_impact")
+    k_b, c_b = 0.5 * K_FILE, 0.5 * C_FILE
+    run = run_plant(scenario, overrides={"k_b": k_b, "c_b": c_b, "seed": 4})
+    u = run.signals[seat_input_columns(MACHINE.n)].to_numpy(dtype=float)
+    truth, t = run.signals["true_ddq1_soil"].to_numpy(), run.signals["t"].to_numpy()
+    study = DESIGN | STUDY_CONDITIONING
+    seat = run_seat(MACHINE, u, study)
+    k, c = seat["k_b_est"].to_numpy(), seat["c_b_est"].to_numpy()
+    lift = (t >= 3.0) & (t <= 7.0)
+    assert np.all(np.abs(k[lift] / k_b - 1.0) <= 0.05)
+    assert np.all(c[lift] == C_FILE)
+    assert abs(k[-1] / k_b - 1.0) <= 0.1 and abs(c[-1] / c_b - 1.0) <= 0.1
+    told = run_seat(MACHINE, u, study | {"base_identify": 0, "k_b": k_b, "c_b": c_b})
+    assert (soil_feel(seat["seat_alpha"].to_numpy(), truth, t).correlation
+            >= soil_feel(told["seat_alpha"].to_numpy(), truth, t).correlation - 0.02)
+
+
+def test_the_damping_s_standard_error_is_the_least_squares_one():
+    """The Bayesian reading of least squares from ``P = I``, recomputed here with numpy: with
+    the true ``ϑ`` drawn around the start with covariance ``σ² I`` and white data
+    ``y = φᵀϑ + σ ε``, every innovation has variance ``σ² (1 + φᵀPφ)`` and the estimate's
+    error covariance is ``σ² P``. So over 20 000 trials of eight samples (where ``φᵀPφ`` is of
+    order 1, and an innovation not normalised would read 1.5 to 2 times ``σ²``) the normalised
+    innovation's running mean square (:func:`innovation_mean_square`) is ``σ²`` and
+    ``σ_e² P_cc`` the damping's mean square error: the standard error the told damping's
+    threshold rests on (the band's samples are not white, which the threshold was chosen
+    against)."""
+    trials, samples, sigma, h = 20000, 8, 0.3, INNOVATION_TIME / 4.0
+    rng = np.random.default_rng(3)
+    ms, e, pred, learnt, learning = (ca.SX.sym(n) for n in ("ms", "e", "pred", "learnt", "on"))
+    mean_square = ca.Function("ms", [ms, learnt, e, pred, learning],
+                              [innovation_mean_square(ms, learnt > 0.5, e, pred, learning > 0.5,
+                                                      h)]).map(trials)
+    truth = sigma * rng.normal(size=(trials, 2))
+    theta = np.zeros((trials, 2))
+    cov = np.tile(np.eye(2), (trials, 1, 1))
+    running = np.zeros(trials)
+    for i in range(samples):
+        phi = rng.normal(size=(trials, 2)) * [1.0, 0.4]
+        y = np.einsum("ti,ti->t", phi, truth) + sigma * rng.normal(size=trials)
+        P_phi = np.einsum("tij,tj->ti", cov, phi)
+        predicted = 1.0 + np.einsum("ti,ti->t", phi, P_phi)
+        error = y - np.einsum("ti,ti->t", phi, theta)
+        running = np.asarray(mean_square(running, float(i > 0), error, predicted, 1.0)).ravel()
+        gain = P_phi / predicted[:, None]
+        theta += gain * error[:, None]
+        cov -= np.einsum("ti,tj->tij", gain, P_phi)
+    np.testing.assert_allclose(running.mean(), sigma**2, rtol=0.03)
+    damping_error = np.mean((theta[:, 1] - truth[:, 1]) ** 2)
+    np.testing.assert_allclose(np.mean(running * cov[:, 1, 1]), damping_error, rtol=0.05)
+
+
+def test_the_damping_in_use_is_the_larger_until_told_then_the_estimate():
+    """:func:`damping_in_use` by its rule: untold, the larger of the estimate and the prior's
+    (1), within the upper bound; told once the relative standard error is below
+    :data:`DAMPING_TOLD_ERROR`, and told it stays."""
+    bounds = ca.DM([0.1, 10.0, 0.1, 10.0])
+
+    def in_use(c, told_before, learnt, innovation, cov_cc, bounds=bounds):
+        used, told = damping_in_use(ca.DM(c), ca.DM(told_before), ca.DM(learnt),
+                                    ca.DM(innovation), ca.DM(cov_cc), bounds)
+        return float(used), bool(told)
+
+    limit = DAMPING_TOLD_ERROR**2
+    assert in_use(0.64, 0, 1, 1.0, 1.01 * limit * 0.64**2) == (1.0, False)
+    assert in_use(0.64, 0, 1, 1.0, 0.99 * limit * 0.64**2) == (0.64, True)
+    assert in_use(1.6, 0, 1, 1.0, 1.0) == (1.6, False)
+    assert in_use(0.64, 0, 0, 0.0, 0.0) == (1.0, False)  # nothing learnt yet
+    assert in_use(0.64, 1, 1, 1.0, 1.0) == (0.64, True)  # told stays told
+    assert in_use(0.5, 0, 1, 1.0, 1.0, ca.DM([0.1, 10.0, 0.1, 0.8])) == (0.8, False)
