@@ -446,8 +446,9 @@ def innovation_mean_square(mean_square, learnt, error, predicted, learning, h: f
     """The running mean square, over :data:`INNOVATION_TIME`, of the normalised innovation
     ``e² / (λ + φᵀPφ)`` of the samples learnt from (``predicted`` the denominator): the
     regression's residual variance ``σ_e²``, from the first such sample (until then, while not
-    ``learnt``, it is that sample's)."""
-    sample = error * error / predicted
+    ``learnt``, it is that sample's). A sample is counted at most 1e300, so that the mean
+    stays finite whatever the error."""
+    sample = ca.fmin(error * error / predicted, 1e300)
     updated = ca.if_else(learnt, mean_square + (h / INNOVATION_TIME) * (sample - mean_square),
                          sample)
     return ca.if_else(learning, updated, mean_square)

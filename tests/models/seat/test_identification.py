@@ -512,7 +512,7 @@ def test_the_damping_s_standard_error_is_the_least_squares_one():
 def test_the_damping_in_use_is_the_larger_until_told_then_the_estimate():
     """:func:`damping_in_use` by its rule: untold, the larger of the estimate and the prior's
     (1), within the upper bound; told once the relative standard error is below
-    :data:`DAMPING_TOLD_ERROR`, and told it stays."""
+    :data:`DAMPING_TOLD_ERROR`, and told it stays; and the error's mean square stays finite."""
     bounds = ca.DM([0.1, 10.0, 0.1, 10.0])
 
     def in_use(c, told_before, learnt, innovation, cov_cc, bounds=bounds):
@@ -527,3 +527,8 @@ def test_the_damping_in_use_is_the_larger_until_told_then_the_estimate():
     assert in_use(0.64, 0, 0, 0.0, 0.0) == (1.0, False)  # nothing learnt yet
     assert in_use(0.64, 1, 1, 1.0, 1.0) == (0.64, True)  # told stays told
     assert in_use(0.5, 0, 1, 1.0, 1.0, ca.DM([0.1, 10.0, 0.1, 0.8])) == (0.8, False)
+    # an error whose square overflows leaves the innovation's mean square finite
+    for error in (1e200, -1e200):
+        mean = float(innovation_mean_square(ca.DM(1.0), ca.DM(1), ca.DM(error), ca.DM(1.0),
+                                            ca.DM(1), 0.005))
+        assert np.isfinite(mean) and mean > 1e297
