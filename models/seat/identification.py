@@ -126,9 +126,11 @@ PRIOR_TILT = 5.15e-4
 SETTLE_TIME = 0.3
 #: Averaging time of the excitation's running mean square (s).
 EXCITATION_TIME = 1.0
-#: Largest share of the tracks' kern at which the base's equation is the spring's (the whole
-#: track length on the ground, with a margin for the estimate of the ground's moment).
-KERN_SHARE_MAX = 0.9
+#: Largest share of the tracks' kern at which the base's equation is the spring's: the whole
+#: track length on the ground, by the model's estimate of the ground's moment. (A margin of
+#: 0.9 let the noise in that estimate cut a dig near the kern's edge into short spells and
+#: decide which of them the estimate learnt from: models/README.md §4.3.)
+KERN_SHARE_MAX = 1.0
 #: Largest share of the tracks' kern the estimate learns from while it is starting (the contact
 #: length then at least ``1/sqrt(1.2)``, 91 %, of the tracks'), through the inverse law.
 KERN_SHARE_START = 1.2

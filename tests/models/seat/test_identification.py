@@ -55,8 +55,8 @@ def estimates(u: np.ndarray, overrides: dict | None = None) -> tuple[np.ndarray,
 
 
 #: Bounds on the estimates' relative error: after the dig (12 s) to the end of the cycle, and at
-#: its end (measured, ground 0.5× / 2×: k 2.0 % / 1.5 % and c 3.8 % / 2.8 % after the dig, k
-#: 0.3 % / 0.5 % and c 2.6 % / 2.1 % at the end; from the gyro's form alone c was 14 % / 8.5 %
+#: its end (measured, ground 0.5× / 2×: k 2.1 % / 1.4 % and c 4.6 % / 2.7 % after the dig, k
+#: 0.5 % / 0.5 % and c 2.2 % / 2.0 % at the end; from the gyro's form alone c was 8.1 % / 9.6 %
 #: after the dig). What they leave: the payload's couple, which the plant's force estimate
 #: leaves out (1 to 3 % of the base's equation during the carry), the damping torque's share of
 #: the equation, a fifth of the elastic one at the rocking mode, so that every error of the
@@ -178,9 +178,9 @@ def test_the_estimate_is_the_same_whatever_the_seat_s_conditioning():
 @pytest.mark.parametrize("factor", [0.5, 2.0])
 def test_at_the_study_s_conditioning_the_ground_is_found_as_at_10_20_hz(factor):
     """bucket_impact at the unit's default conditioning (the study's 1:3 Hz, which attenuates
-    the base's rocking by 8 to 23 dB): the identified ground ends within 10 % (measured k +0.3 %,
-    c −1.2 % on 0.5×; −1.3 %, −6.4 % on 2×) and the feel within 0.02 of the design told the
-    ground (0.482 against 0.422; 0.438 against 0.434). On one signal path shared with the seat
+    the base's rocking by 8 to 23 dB): the identified ground ends within 10 % (measured k −0.3 %,
+    c +1.9 % on 0.5×; −0.8 %, −6.1 % on 2×) and the feel within 0.02 of the design told the
+    ground (0.464 against 0.422; 0.436 against 0.434). On one signal path shared with the seat
     the same runs ended c −63 % and +23 %, the soft ground's feel at 0.183."""
     scenario = load_scenario("bucket_impact")
     k_b, c_b = factor * K_FILE, factor * C_FILE
@@ -199,7 +199,7 @@ def test_at_the_study_s_conditioning_the_ground_is_found_as_at_10_20_hz(factor):
 def test_over_a_shift_the_identified_ground_keeps_the_known_grounds_feel():
     """The first four 30 s cycles of shift_10min on the stiff ground (2×), where the first
     cycle's dig runs partly on the file's values: over them the identified design's soil
-    correlation is within 0.02 of the design told the ground (measured 0.887 against 0.887,
+    correlation is within 0.02 of the design told the ground (measured 0.888 against 0.887,
     on the file's ground 0.834; over all twenty cycles 0.882 against 0.882)."""
     factor = 2.0
     run = run_plant(replace(load_scenario("shift_10min"), duration=120.0),
@@ -360,8 +360,8 @@ class SeatSlave:
 def test_a_master_stepping_slower_than_the_unit_still_teaches_it(stride, k_bound, c_bound):
     """An OEM master at 10 ms and 20 ms communication steps: the unit runs two or four internal
     steps on each step's inputs, which repeat by design, not as a frozen sensor would; the
-    estimate of paper_cycle's stiff ground still comes within the bounds (measured k 0.6 % and
-    c 6.9 % at 10 ms, 1.3 % and 8.4 % at 20 ms, where the master samples the rocking at 50 Hz;
+    estimate of paper_cycle's stiff ground still comes within the bounds (measured k 0.9 % and
+    c 5.8 % at 10 ms, 0.6 % and 7.8 % at 20 ms, where the master samples the rocking at 50 Hz;
     the pendulum form's regressors hold no gyro noise, and the gyro's form's noise measured
     between new samples is scaled by the hold; that form alone ended c 15 % off at 20 ms). A
     frozen IMU on the slower master still freezes the estimate."""
