@@ -288,7 +288,9 @@ def seat_outputs(n: int) -> tuple[Variable, ...]:
         Variable("k_b_est", "output", "ground's base pitch stiffness in use (identified with"
                  " base_identify, else k_b)", "N.m/rad"),
         Variable("c_b_est", "output", "ground's base pitch damping in use (identified with"
-                 " base_identify, else c_b)", "N.m.s/rad"),
+                 " base_identify, and not below c_b until the estimate's relative standard"
+                 f" error falls below {identification.DAMPING_TOLD_ERROR:g}; else c_b)",
+                 "N.m.s/rad"),
     ]
     return tuple(out)
 
