@@ -143,6 +143,13 @@ def biquad_steady_state(coeffs: ca.SX, x) -> ca.SX:
     return ca.vertcat((1.0 - b0) * x, (b2 - a2) * x)
 
 
+def biquad_step_from(coeffs: ca.SX, stored: ca.SX, x, going, rest) -> tuple[ca.SX, ca.SX]:
+    """One :func:`biquad_step` of ``x`` from its ``stored`` state while ``going``, else from
+    ``rest(coeffs, x)`` (the section resting at ``x``: :func:`biquad_steady_state` or
+    :func:`highpass_steady_state`); returns ``(y, state_next)``."""
+    return biquad_step(coeffs, ca.if_else(going, stored, rest(coeffs, x)), x)
+
+
 def cascade_step(sections: ca.SX, states: ca.SX, x):
     """Run ``x`` through a cascade of biquads; returns ``(y, states_next)``."""
     count = sections.numel() // BIQUAD

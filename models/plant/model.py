@@ -81,6 +81,7 @@ from models.plant.sensors import (
     SENSOR_LAG_SIZE,
     SensorNoise,
     gaussians,
+    lag_coefficients,
     lagged_sample,
     seed_state,
     sensor_lag_layout,
@@ -131,6 +132,17 @@ def plant_state_layout(n: int) -> VectorLayout:
     layout.add("sensor_lag", SENSOR_LAG_SIZE)
     layout.add("held", n - 1)
     layout.add("rng")
+    return layout
+
+
+def plant_constants_layout() -> VectorLayout:
+    """The plant's constants ``c`` (from its parameters alone, by ``init``): the internal
+    sub-step ``h`` (informational: the sub-step count is compiled into ``step``) and the force
+    estimate's and the inclinometer's :func:`models.plant.sensors.lag_coefficients`."""
+    layout = VectorLayout()
+    layout.add("substep")
+    layout.add("force_lag", 2)
+    layout.add("tilt_lag", 2)
     return layout
 
 
@@ -427,7 +439,7 @@ def _output_variables(machine: Machine) -> tuple[Variable, ...]:
 
 
 def _outputs(f: PlantFunctions) -> ca.Function:
-    """``outputs(z, lag, r, status, p) -> (y, lag_next, r_next)``: sensors and truth at the
+    """``outputs(z, lag, r, status, p, c) -> (y, lag_next, r_next)``: sensors and truth at the
     integrated state z, the force estimate's and the inclinometer's lags stepped.
 
     Each lag is the exact solution of ``T·l̇ = v − l`` over the step for its input linear
@@ -444,9 +456,11 @@ def _outputs(f: PlantFunctions) -> ca.Function:
     lag = ca.SX.sym("lag", SENSOR_LAG_SIZE)
     r = ca.SX.sym("r")
     status = ca.SX.sym("status")
+    c = ca.SX.sym("c", plant_constants_layout().size)
+    C = plant_constants_layout().view(c)
     _, ddq, F, F_soil, tau, depth, outflow, load, contact = f.rates(z, ca.SX.zeros(n - 1), p)
     L = sensor_lag_layout().view(lag)
-    force = lagged_sample(L["force"], L["force_last"], F, P["force_lag"])
+    force = lagged_sample(L["force"], L["force_last"], F, C["force_lag"])
     noise, r_next = gaussians(r, n + 3)
     Z = lay.view(z)
     q, dq = Z["q"], Z["dq"]
@@ -456,7 +470,7 @@ def _outputs(f: PlantFunctions) -> ca.Function:
     sigma_q = [P["sigma_inclinometer"]] + [P["sigma_encoder"]] * (n - 1)
     q_meas = [angles[k] + sigma_q[k] * noise[k] for k in range(n)]
     reading = q_meas[0]
-    q_meas[0] = lagged_sample(L["tilt"], L["tilt_last"], reading, P["inclinometer_lag"])
+    q_meas[0] = lagged_sample(L["tilt"], L["tilt_last"], reading, C["tilt_lag"])
     y = ca.vertcat(
         *q_meas,
         force[0] + P["force_bias_x"] + P["sigma_force"] * noise[n],
@@ -467,7 +481,7 @@ def _outputs(f: PlantFunctions) -> ca.Function:
         ca.if_else(outflow > DUMP_FLOW_MIN, 1.0, 0.0),
         status,
     )
-    return ca.Function("plant_outputs", [z, lag, r, status, p],
+    return ca.Function("plant_outputs", [z, lag, r, status, p, c],
                        [y, sensor_lag_layout().assemble({"force": force, "force_last": F,
                                                          "tilt": q_meas[0],
                                                          "tilt_last": reading}), r_next])
@@ -480,8 +494,8 @@ def _init(f: PlantFunctions) -> ca.Function:
     gravity torque about the pivot, through the inverse of the tracks' one-sided law) by
     fixed-point iteration: the gravity stiffness is about 1 % of k_b, so eight iterations
     reach round-off. Each oil column holds its joint's static torque through the inverse relief
-    saturation. ``soil_on`` does not enter: the twin starts from the run's state. ``c = [h]``,
-    the internal sub-step (informational: the sub-step count is compiled into ``step``).
+    saturation. ``soil_on`` does not enter: the twin starts from the run's state. ``c``: the
+    constants of :func:`plant_constants_layout`.
     """
     n = f.machine.n
     lay = plant_state_layout(n)
@@ -512,7 +526,11 @@ def _init(f: PlantFunctions) -> ca.Function:
             "force": rest_force, "force_last": rest_force, "tilt": q1, "tilt_last": q1}),
         "rng": seed_state(P["seed"]),
     })
-    c = ca.SX(STEP_SIZE / f.substeps)
+    c = plant_constants_layout().assemble({
+        "substep": STEP_SIZE / f.substeps,
+        "force_lag": lag_coefficients(P["force_lag"]),
+        "tilt_lag": lag_coefficients(P["inclinometer_lag"]),
+    })
     return ca.Function("plant_init", [p], [x0, c], ["p"], ["x0", "c"])
 
 
@@ -548,7 +566,7 @@ def _in_range(f: PlantFunctions) -> ca.Function:
     return ca.Function("plant_in_range", parts, [_all(_bounded(ca.vertcat(*parts)))])
 
 
-def _held(outputs: ca.Function, start, lag, r, status, p):
+def _held(outputs: ca.Function, start, lag, r, status, p, c):
     """The state the step started from, its outputs (``status`` bit 2) and its sensor lags: what
     a step reports that would leave the finite range.
 
@@ -556,7 +574,7 @@ def _held(outputs: ca.Function, start, lag, r, status, p):
     an entry that is not (a start never checked: the initial state, or a restored one, of
     parameters whose dynamics the fixed sub-step cannot resolve) reads 0 for an output and the
     start's for the lag."""
-    y_held, lag_held, _ = outputs(start, lag, r, status + float(STATUS_STATE_HELD), p)
+    y_held, lag_held, _ = outputs(start, lag, r, status + float(STATUS_STATE_HELD), p, c)
     n_y = y_held.numel()
     v = ca.SX.sym("v", n_y + SENSOR_LAG_SIZE)
     fallback = ca.SX.sym("fallback", n_y + SENSOR_LAG_SIZE)
@@ -574,7 +592,7 @@ def _step(f: PlantFunctions) -> ca.Function:
     x = ca.MX.sym("x", lay.size)
     u = ca.MX.sym("u", n - 1)
     p = ca.MX.sym("p", f.table.p.numel())
-    c = ca.MX.sym("c", 1)
+    c = ca.MX.sym("c", plant_constants_layout().size)
     u_s, held_s = ca.SX.sym("u", n - 1), ca.SX.sym("held", n - 1)
     checked = ca.Function("plant_input", [u_s, held_s], list(_held_input(u_s, held_s)))
     good, status = checked(u, x[lay.slices["held"]])
@@ -585,9 +603,9 @@ def _step(f: PlantFunctions) -> ca.Function:
         z = rk4(z, good, p)
     lag, r = x[lay.slices["sensor_lag"]], x[lay.index("rng")]
     outputs = _outputs(f)
-    y, lag_next, r_next = outputs(z, lag, r, status, p)
+    y, lag_next, r_next = outputs(z, lag, r, status, p, c)
     ok = _in_range(f)(z, y, lag_next)
-    held = _held(outputs, start, lag, r, status, p)
+    held = _held(outputs, start, lag, r, status, p, c)
     z, y, lag_next = (ca.if_else(ok, kept, instead)
                       for kept, instead in zip((z, y, lag_next), held, strict=True))
     return ca.Function(

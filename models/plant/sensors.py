@@ -104,14 +104,20 @@ def sensor_lag_layout() -> VectorLayout:
 SENSOR_LAG_SIZE = sensor_lag_layout().size
 
 
-def lagged_sample(lagged: ca.SX, last: ca.SX, value: ca.SX, time_constant: ca.SX) -> ca.SX:
-    """The first-order lag ``T·l̇ = v − l`` stepped exactly over one step (``STEP_SIZE``) for an
-    input linear from ``last`` to ``value``: the lag's delay is ``T`` at every frequency the step
-    resolves (holding the end's value instead would make it half a step shorter). ``T = 0``
-    gives the value itself, bit for bit."""
+def lag_coefficients(time_constant: ca.SX) -> ca.SX:
+    """``(e^{−x}, (1 − e^{−x})/x)``, ``x = STEP_SIZE/T``: what :func:`lagged_sample` needs of the
+    lag's time constant ``T``, computed once per run (``T = 0`` gives ``(0, 0)``)."""
     x = STEP_SIZE / time_constant
-    behind = -ca.expm1(-x) / x
-    return value + ca.exp(-x) * (lagged - last) - behind * (value - last)
+    return ca.vertcat(ca.exp(-x), -ca.expm1(-x) / x)
+
+
+def lagged_sample(lagged: ca.SX, last: ca.SX, value: ca.SX, coefficients: ca.SX) -> ca.SX:
+    """The first-order lag ``T·l̇ = v − l`` stepped exactly over one step (``STEP_SIZE``) for an
+    input linear from ``last`` to ``value``, with the lag's :func:`lag_coefficients`: the lag's
+    delay is ``T`` at every frequency the step resolves (holding the end's value instead would
+    make it half a step shorter). ``T = 0`` gives the value itself, bit for bit."""
+    decay, behind = coefficients[0], coefficients[1]
+    return value + decay * (lagged - last) - behind * (value - last)
 
 
 def lcg_next(x: ca.SX) -> ca.SX:

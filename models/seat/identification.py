@@ -106,7 +106,7 @@ import numpy as np
 from models.conditioning.online import (
     BIQUAD,
     biquad_steady_state,
-    biquad_step,
+    biquad_step_from,
     butterworth_highpass2,
     butterworth_lowpass2,
     highpass_steady_state,
@@ -299,11 +299,9 @@ def _band_passed(signals: list, state: ca.SX, running, band: ca.SX):
     out, nexts = [], []
     for i, x in enumerate(signals):
         stored = state[4 * i : 4 * i + 4]
-        high_rest = highpass_steady_state(highpass, x)
-        high_state = ca.if_else(running, stored[0:2], high_rest)
-        y, high_next = biquad_step(highpass, high_state, x)
-        low_state = ca.if_else(running, stored[2:4], biquad_steady_state(lowpass, 0.0))
-        y, low_next = biquad_step(lowpass, low_state, y)
+        y, high_next = biquad_step_from(highpass, stored[0:2], x, running, highpass_steady_state)
+        # at rest the high-pass gives 0, so the low-pass rests at 0 too
+        y, low_next = biquad_step_from(lowpass, stored[2:4], y, running, biquad_steady_state)
         out.append(y)
         nexts += [high_next, low_next]
     return out, ca.vertcat(*nexts)

@@ -41,7 +41,7 @@ import numpy as np
 from models.conditioning.online import (
     BIQUAD,
     biquad_steady_state,
-    biquad_step,
+    biquad_step_from,
     first_order_lag,
     highpass_steady_state,
 )
@@ -144,12 +144,6 @@ class PendulumEquation:
     state: ca.SX
 
 
-def _filtered(coeffs: ca.SX, stored: ca.SX, x, started, rest) -> tuple[ca.SX, ca.SX]:
-    """One biquad step of ``x`` from its stored state, or at the first sample from ``rest``
-    (the section's steady state for ``x``); the output and the next state."""
-    return biquad_step(coeffs, ca.if_else(started, stored, rest(coeffs, x)), x)
-
-
 def pendulum_equation(state: ca.SX, signals: PendulumSignals, started,
                       constant: ca.SX) -> PendulumEquation:
     """One step of the weighted pendulum form (module docstring)."""
@@ -158,7 +152,7 @@ def pendulum_equation(state: ca.SX, signals: PendulumSignals, started,
     lagged, lagged_next = [], []
     for i, x in enumerate([signals.drive, signals.M11_accel * signals.alpha,
                            signals.M11_rate * signals.alpha]):
-        y, following = _filtered(K["sensor_lag"], S["lagged"][2 * i : 2 * i + 2], x, started,
+        y, following = biquad_step_from(K["sensor_lag"], S["lagged"][2 * i : 2 * i + 2], x, started,
                                  biquad_steady_state)
         lagged.append(y)
         lagged_next.append(following)
@@ -172,12 +166,12 @@ def pendulum_equation(state: ca.SX, signals: PendulumSignals, started,
               (K["rate"], slope, highpass_steady_state)]
     out, nexts = [], []
     for i, (coeffs, x, rest) in enumerate(inputs):
-        y, following = _filtered(coeffs, S["weighted"][2 * i : 2 * i + 2], x, started, rest)
+        y, following = biquad_step_from(coeffs, S["weighted"][2 * i : 2 * i + 2], x, started, rest)
         out.append(y)
         nexts.append(following)
     # W[p], sW[p], (1 − τs²)W[d], s²W[p], W[M̈₁₁ α], sW[Ṁ₁₁ α]
     tilt, rate, drive, accel, inertia_curvature, inertia_rate = out
-    lowpassed, moment_next = _filtered(K["moment"], S["moment"], accel, started,
+    lowpassed, moment_next = biquad_step_from(K["moment"], S["moment"], accel, started,
                                        biquad_steady_state)
     moment = K["moment_gain"] * lowpassed
     lever = K["lever"]
