@@ -21,7 +21,8 @@ What is claimed, with the measured figures (models/README.md §4.5):
   on paper_cycle);
 - on fine_grading on the 6 t machine the shortfall is the force sensor, not the model: with
   the scenario's 250 N force noise the coupled path keeps r = 0.59, with a noise-free force
-  estimate 0.994;
+  estimate 0.994, and no filter after it reaches 0.9 (the best linear one, fitted to the
+  truth on other noise seeds, 0.829–0.874);
 - ``selective_coupled_scaled`` (0.40 of the soft design's size) loads less than the study's
   design even where the soil moves the machine most against what that design sees
   (sand_fast_cycle on the 20 t machine, where its scale was chosen), and on paper_cycle;
@@ -43,6 +44,7 @@ import pytest
 
 from harness.designs import DEFAULT_DESIGNS, select_design
 from harness.scenario import Scenario, load_scenario, scenario_path
+from harness.scores.feel import SETTLE_S
 from harness.scores.iso2631 import rms, weighted
 from harness.signals import seat_input_columns
 from harness.simulation.direct import run_plant, run_seat
@@ -97,6 +99,44 @@ def test_fine_grading_on_the_small_machine_is_limited_by_the_force_sensor(folder
     r_clean = brute_feel(clean["seat_alpha"], clean["true_ddq1_soil"], clean["t"]).correlation
     assert r_clean >= 0.98
     assert r_noisy <= 0.7
+
+
+#: Look-ahead and memory (s) of the filters fitted to the truth below: the look-ahead is a
+#: delay the feel's lag window admits (the soft design's own lag is 0.16 s).
+BOUND_AHEAD, BOUND_MEMORY = 0.3, 0.5
+
+
+def _lagged_copies(signal: np.ndarray, ahead: int, memory: int) -> np.ndarray:
+    """Columns ``signal[n + ahead − j]`` for ``j = 0 … ahead + memory`` (a filter's taps)."""
+    return np.column_stack([np.roll(signal, j - ahead) for j in range(ahead + memory + 1)])
+
+
+def test_no_filter_of_the_force_path_reaches_the_target_in_the_small_machines_fine_grading(
+        folder):
+    """Whatever filter follows the coupled path, its feel on the 6 t machine's fine grading is
+    bounded by the force estimate's noise: the best linear filter of ``selective_coupled``'s
+    command (0.3 s ahead, 0.5 s back: any delay the lag window admits), fitted by least
+    squares to the truth itself on five noise seeds and judged on the sixth, stays below 0.9
+    in every one of the six folds (measured 0.829–0.874), while it beats the soft design's 4 Hz
+    low-pass (measured 0.804 on the scenario's own seed)."""
+    scenario = _scenario(folder, "fine_grading", "mini6")
+    runs = [_traces(scenario, "selective_coupled", (("seed", seed),)) for seed in range(1, 7)]
+    t = runs[0]["t"]
+    fs = 1.0 / (t[1] - t[0])
+    ahead, memory = round(BOUND_AHEAD * fs), round(BOUND_MEMORY * fs)
+    inside = (t > SETTLE_S + BOUND_MEMORY) & (t < t[-1] - BOUND_AHEAD)
+    taps = [_lagged_copies(run["seat_alpha"], ahead, memory)[inside] for run in runs]
+    truths = [run["true_ddq1_soil"][inside] for run in runs]
+    bounds = []
+    for held_out in range(len(runs)):
+        fitted = [i for i in range(len(runs)) if i != held_out]
+        weights, *_ = np.linalg.lstsq(np.vstack([taps[i] for i in fitted]),
+                                      np.concatenate([truths[i] for i in fitted]), rcond=None)
+        bounds.append(np.corrcoef(taps[held_out] @ weights, truths[held_out])[0, 1])
+    soft = _traces(scenario, "selective_coupled_soft")
+    soft_r = brute_feel(soft["seat_alpha"], soft["true_ddq1_soil"], soft["t"]).correlation
+    assert max(bounds) < 0.9
+    assert min(bounds) > soft_r
 
 
 def test_scaled_coupled_design_keeps_more_feel_than_the_studys_with_less_load():

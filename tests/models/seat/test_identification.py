@@ -57,15 +57,17 @@ def estimates(u: np.ndarray, overrides: dict | None = None) -> tuple[np.ndarray,
 #: Bounds on the estimates' relative error: after the dig (12 s) to the end of the cycle, and at
 #: its end (measured, ground 0.5× / 2×: k 2.1 % / 1.4 % and c 4.6 % / 2.7 % after the dig, k
 #: 0.5 % / 0.5 % and c 2.2 % / 2.0 % at the end; from the gyro's form alone c was 8.1 % / 9.6 %
-#: after the dig). What they leave: the payload's couple, which the plant's force estimate
-#: leaves out (1 to 3 % of the base's equation during the carry), the damping torque's share of
-#: the equation, a fifth of the elastic one at the rocking mode, so that every error of the
-#: equation weighs five times on c_b, and the force estimate's noise in the drive.
+#: after the dig; beyond the issue's grounds, 0.3× / 3×: k 1.3 % / 1.7 % and c 4.4 % / 3.2 %
+#: after the dig, k 0.2 % / 0.7 % and c 1.2 % / 3.0 % at the end). What they leave: the
+#: payload's couple, which the plant's force estimate leaves out (1 to 3 % of the base's
+#: equation during the carry), the damping torque's share of the equation, a fifth of the
+#: elastic one at the rocking mode, so that every error of the equation weighs five times on
+#: c_b, and the force estimate's noise in the drive.
 AFTER_DIG = {"k": 0.03, "c": 0.08}
 AT_END = {"k": 0.015, "c": 0.05}
 
 
-@pytest.mark.parametrize("factor", [0.5, 2.0])
+@pytest.mark.parametrize("factor", [0.3, 0.5, 2.0, 3.0])
 def test_soft_and_hard_ground_are_found_within_one_dig_cycle(factor):
     k, c = estimates(ground_record(factor))
     after_dig = slice(round(12.0 * FS), None)  # the dig is at 8-9 s; one cycle is 40 s
@@ -73,7 +75,7 @@ def test_soft_and_hard_ground_are_found_within_one_dig_cycle(factor):
     assert np.max(np.abs(k_error[after_dig])) <= AFTER_DIG["k"]
     assert np.max(np.abs(c_error[after_dig])) <= AFTER_DIG["c"]
     assert abs(k_error[-1]) <= AT_END["k"] and abs(c_error[-1]) <= AT_END["c"]
-    # it started from the machine file's values, 50 % or 100 % off
+    # it started from the machine file's values, 50 % to 200 % off
     assert k[0] == K_FILE and c[0] == C_FILE
 
 
