@@ -724,7 +724,7 @@ def ground(checks: Safety, signals: Conditioned, model: Decomposed, u: ca.SX, S:
     inertia = model.M[0, 0]
     measured = identification.BaseMeasurement(
         theta=signals.q[0], omega=signals.omega, moment=moment,
-        M11=inertia, raw_rate=checks.clean[n + 2],
+        M11=inertia, raw_rate=checks.clean[n + 2], raw_reading=checks.clean[0],
         rate_second=checks.rate_second, rate_fresh=fresh, rate_spacing=checks.spacing,
         rate_restart=ca.logic_and(S["rate_run"] < 0.5, fresh),
         pendulum=PendulumSignals(

@@ -69,7 +69,11 @@ starts on a lifted edge, the form above.
   (running first and second moments, ``σ² = E[z²] − E[z]²``, summed over the two) of at least
   ``identify_min_torque`` and at least :data:`NOISE_EXCITATION` times what the measured IMU
   noise alone gives there — the swing must stand out of the sensors' noise for a while, not in
-  a single noisy sample. The sensors' noise is a tilt and a rate, whatever the machine, so its
+  a single noisy sample. The pendulum form's samples are held to the same test on the form's
+  own tilt and rate, against the inclinometer's noise (measured on the raw reading as the
+  IMU's is on the rate, carried into the band by
+  :func:`models.seat.pendulum_form.reading_noise_gains`), not the gyro's, which its
+  regressors do not hold. The sensors' noise is a tilt and a rate, whatever the machine, so its
   torque grows with the ground: the default is ``k_b`` times :data:`MIN_TILT_SWING`, 2.25
   times the band-passed swing the shipped sensors' noise gives at 10 Hz conditioning (5.3e-5
   rad; 2.3 kN·m on the shipped machine); the noise's share raises it for a noisier IMU;
@@ -160,7 +164,7 @@ PENDULUM_WAIT = 1.0
 #: The damping's relative standard error (the least squares' ``σ_e² P_cc``, its samples counted
 #: as independent) above which the seat transfer takes no identified damping below the prior's
 #: (module docstring, "The damping in use").
-DAMPING_TOLD_ERROR = 0.3
+DAMPING_TOLD_ERROR = 0.2
 #: Averaging time of the running mean square of the normalised innovation, ``σ_e²`` (s).
 INNOVATION_TIME = 2.0
 #: Default bounds as multiples of the machine file's ``k_b``, ``c_b``.
@@ -175,8 +179,10 @@ def state_layout() -> VectorLayout:
     (``N_φφ`` three entries, ``N_φy`` the stiffness's), the measured IMU noise variance and its
     sample count, the last two new raw IMU rates, the pendulum form's weighting and its band's
     filters (tilt, rate and ``y``), the normalised innovation's running mean square, whether
-    the estimate has learnt from a sample, and whether the damping has been told
-    (:func:`damping_in_use`)."""
+    the estimate has learnt from a sample, whether the damping has been told
+    (:func:`damping_in_use`), the running moments of the pendulum form's filtered elastic and
+    damping torques, the inclinometer's measured noise variance and its sample count, and the
+    last two new raw readings."""
     layout = VectorLayout()
     layout.add("theta", 2)
     layout.add("cov", 4)
@@ -193,6 +199,9 @@ def state_layout() -> VectorLayout:
     layout.add("innovation", 1)
     layout.add("learnt", 1)
     layout.add("damping_told", 1)
+    layout.add("pendulum_moments", 4)
+    layout.add("reading_noise", 2)
+    layout.add("readings", 2)
     return layout
 
 
@@ -220,7 +229,8 @@ def identification_parameters(machine: Machine) -> tuple[Variable, ...]:
         _par("identify_min_torque", "standard deviation over the last second of the base's"
              " band-passed elastic plus damping torque (at k_b, c_b) below which the estimate"
              " does not learn (default: k_b times 1.2e-4 rad); it also needs 2.25 times the"
-             " swing of the IMU noise it measures", MIN_TILT_SWING * k_b, "N.m", lo=0, hi=1e9),
+             " swing of the noise it measures (the IMU's; in the pendulum form the"
+             " inclinometer's)", MIN_TILT_SWING * k_b, "N.m", lo=0, hi=1e9),
         _par("identify_settle_rate", "rate of change of the identified k_b (|d ln k_b/dt|,"
              " smoothed over 0.1 s) at which the coupled model hands the soil's part of the"
              " command wholly to w_ext times the IMU's acceleration, in proportion below it"
@@ -264,6 +274,8 @@ class BaseMeasurement:
     M11: ca.SX
     raw_rate: ca.SX
     """The IMU's rate as it came in (after the input checks), for its noise."""
+    raw_reading: ca.SX
+    """The inclinometer's reading as it came in (after the input checks), for its noise."""
     rate_second: ca.SX
     """The raw rate's second difference over the last three new samples (:func:`rate_glitch`).
     """
@@ -310,7 +322,9 @@ def _band_passed(signals: list, state: ca.SX, running, band: ca.SX):
 def constants_layout() -> VectorLayout:
     """What the identification's step needs of its parameters alone, computed once by ``init``
     (:func:`constants`): the band's two biquads, the forgetting factor, the bounds of ϑ, the
-    excitation's least variance, the settling time, the hand-over's rate and whether it is on."""
+    excitation's least variance, the settling time, the hand-over's rate and whether it is on,
+    the IMU noise's gains and the inclinometer noise's (:func:`pendulum_form.reading_noise_gains`)
+    into the band."""
     layout = VectorLayout()
     layout.add("band", 2 * BIQUAD)
     layout.add("forget", 1)
@@ -321,6 +335,7 @@ def constants_layout() -> VectorLayout:
     layout.add("settle_on", 1)
     layout.add("noise_gains", 4)
     layout.add("pendulum", pendulum_form.CONSTANTS_SIZE)
+    layout.add("reading_gains", 2)
     return layout
 
 
@@ -351,6 +366,9 @@ def constants(P: VectorView, latency, h: float, lowpass_order, lowpass_corner,
             lowpass_order, lowpass_corner, f_lag, band_highpass, band_lowpass,
             P["pitch_blend_time"], P["inclinometer[2]"], ca.fmax(P["gravity"], 1e-9), h),
         "pendulum": pendulum_form.constants(P, h),
+        "reading_gains": pendulum_form.reading_noise_gains(
+            lowpass_order, lowpass_corner, f_lag, band_highpass, band_lowpass,
+            pendulum_form.weight_time(P), h),
     })
 
 
@@ -373,10 +391,7 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
     (theta_f, omega_f, y_f), band_next = _band_passed([base.theta, base.omega, y], S["band"],
                                                       running, K["band"])
     torques = ca.vertcat(k0 * theta_f, c0 * omega_f)
-    now = ca.vertcat(torques, torques**2)
-    moments = ca.if_else(started, S["moments"] + (h / EXCITATION_TIME) * (now - S["moments"]),
-                         now)
-    spread = ca.sum1(moments[2:4] - moments[0:2] ** 2)
+    moments = running_moments(S["moments"], torques, started, h)
     spacing = base.rate_spacing
     three_usable = ca.logic_and(ca.logic_and(ca.logic_and(started, usable), base.rate_fresh),
                                 since_bad >= (2.0 * spacing + 0.5) * h)
@@ -384,6 +399,12 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
                                                  base.rate_second, three_usable, spacing, h)
     gains = K["noise_gains"]
     noise_spread = variance * (k0 * k0 * gains[0] + c0 * c0 * gains[2])
+    reading_second = base.raw_reading - 2.0 * S["readings"][0] + S["readings"][1]
+    reading_variance, reading_count = imu_noise.updated_variance(
+        S["reading_noise"][0], S["reading_noise"][1], reading_second, three_usable, spacing, h)
+    reading_gains = K["reading_gains"]
+    reading_spread = reading_variance * (k0 * k0 * reading_gains[0]
+                                         + c0 * c0 * reading_gains[1])
 
     equation = pendulum_form.pendulum_equation(S["pendulum"], base.pendulum, started,
                                                K["pendulum"])
@@ -392,6 +413,11 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
         ca.logic_and(running, since_bad >= PENDULUM_WAIT - SETTLE_TIME), K["band"])
     pendulum = ca.logic_and(ca.logic_and(P["identify_pendulum"] > 0.5, kern <= KERN_SHARE_MAX),
                             since_bad >= PENDULUM_WAIT)
+    pendulum_moments = running_moments(S["pendulum_moments"],
+                                       ca.vertcat(k0 * tilt_p, c0 * rate_p), started, h)
+    excited = ca.if_else(pendulum,
+                         is_excited(pendulum_moments, reading_spread, K["min_spread"]),
+                         is_excited(moments, noise_spread, K["min_spread"]))
 
     torque_unit = k0 * PRIOR_TILT
     phi = ca.if_else(pendulum, ca.vertcat(k0 * tilt_p, c0 * rate_p), torques) / torque_unit
@@ -407,8 +433,7 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
     finite = ca.mmax(ca.fabs(candidate)) <= 1e300
     learning = ca.logic_and(
         ca.logic_and(ca.logic_and(P["base_identify"] > 0.5, started), since_bad >= K["settle"]),
-        ca.logic_and(ca.logic_and(spread >= K["min_spread"],
-                                  spread >= NOISE_EXCITATION**2 * noise_spread), finite),
+        ca.logic_and(excited, finite),
     )
     kept = ca.vertcat(theta_est, S["cov"])
     learned = ca.if_else(learning, candidate, kept)
@@ -434,12 +459,33 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
         k_b=in_bounds[0] * k0, c_b=c_used * c0, unsettled=unsettled,
         state=ca.vertcat(learned, since_bad, settling, moments, band_next, corrected, info,
                          variance, count,
-                         ca.if_else(base.rate_restart, ca.vertcat(base.raw_rate, base.raw_rate),
-                                    ca.if_else(base.rate_fresh,
-                                               ca.vertcat(base.raw_rate, S["rates"][0]),
-                                               S["rates"])),
-                         equation.state, pendulum_band_next, innovation, learnt, told),
+                         _kept_samples(S["rates"], base.raw_rate, base),
+                         equation.state, pendulum_band_next, innovation, learnt, told,
+                         pendulum_moments, reading_variance, reading_count,
+                         _kept_samples(S["readings"], base.raw_reading, base)),
     )
+
+
+def _kept_samples(kept: ca.SX, sample, base: BaseMeasurement) -> ca.SX:
+    """The last two new raw samples after this step: both the sample itself on a restart (the
+    first new sample after a bad one), the sample and the newer kept one on a new sample."""
+    return ca.if_else(base.rate_restart, ca.vertcat(sample, sample),
+                      ca.if_else(base.rate_fresh, ca.vertcat(sample, kept[0]), kept))
+
+
+def running_moments(moments: ca.SX, torques: ca.SX, started, h: float) -> ca.SX:
+    """The running first and second moments ``E[z]``, ``E[z²]`` over :data:`EXCITATION_TIME` of
+    the two filtered torques ``z`` (set to the sample's at the first step)."""
+    now = ca.vertcat(torques, torques**2)
+    return ca.if_else(started, moments + (h / EXCITATION_TIME) * (now - moments), now)
+
+
+def is_excited(moments: ca.SX, noise_spread, min_spread):
+    """Whether the two torques' summed variance ``σ² = E[z²] − E[z]²`` over the running moments
+    reaches ``min_spread`` and :data:`NOISE_EXCITATION` squared times what the sensors' noise
+    alone gives (``noise_spread``)."""
+    spread = ca.sum1(moments[2:4] - moments[0:2] ** 2)
+    return ca.logic_and(spread >= min_spread, spread >= NOISE_EXCITATION**2 * noise_spread)
 
 
 def innovation_mean_square(mean_square, learnt, error, predicted, learning, h: float):

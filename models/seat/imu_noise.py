@@ -73,11 +73,12 @@ def _power_lowpass(analog, corner, order):
     return 1.0 / (1.0 + (analog / corner) ** (2.0 * order))
 
 
-def noise_gains(lowpass_order, lowpass_corner, f_lag, highpass_corner, band_lowpass_corner,
-                blend_time, r_y, gravity, h: float) -> ca.SX:
-    """``(g_θθ, g_θω, g_ωω, g_θα)`` of the module docstring: the band-passed pitch's, rate's and
-    acceleration's noise covariances per unit noise variance. Corners are analog (rad/s,
-    pre-warped as the filters place them); ``f_lag`` 0 is no lag."""
+def band_power(lowpass_order, lowpass_corner, f_lag, highpass_corner, band_lowpass_corner,
+               h: float) -> list[tuple]:
+    """The noise integral's grid: for each frequency ``(ω_a, D/j, cos Ω, −sin Ω, w)``, ``w``
+    the Simpson weight (over π) times the conditioning's and the band's power response
+    ``|L C B|²`` there. Corners are analog (rad/s, pre-warped as the filters place them);
+    ``f_lag`` 0 is no lag."""
     Omega = frequency_grid(h)
     analog = 2.0 / h * np.tan(Omega / 2.0)
     d = stencil_response(Omega, h)
@@ -85,15 +86,26 @@ def noise_gains(lowpass_order, lowpass_corner, f_lag, highpass_corner, band_lowp
     simpson = np.ones(GRID_POINTS)
     simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
     weight = simpson * step / 3.0 * Omega
-    s = h / blend_time
-    g = [0.0, 0.0, 0.0, 0.0]
+    grid = []
     for a_w, d_w, z_re, z_im, dw in zip(analog, d, np.cos(Omega), -np.sin(Omega), weight,
                                         strict=True):
         passband = _power_lowpass(a_w, lowpass_corner, lowpass_order)
         lag = 1.0 / (1.0 + (a_w * f_lag) ** 2)
         high = 1.0 - _power_lowpass(a_w, highpass_corner, 2)
         low = _power_lowpass(a_w, band_lowpass_corner, 2)
-        W = passband * lag * high * low * dw / np.pi
+        grid.append((a_w, d_w, z_re, z_im, passband * lag * high * low * dw / np.pi))
+    return grid
+
+
+def noise_gains(lowpass_order, lowpass_corner, f_lag, highpass_corner, band_lowpass_corner,
+                blend_time, r_y, gravity, h: float) -> ca.SX:
+    """``(g_θθ, g_θω, g_ωω, g_θα)`` of the module docstring: the band-passed pitch's, rate's and
+    acceleration's noise covariances per unit noise variance (the corners as
+    :func:`band_power`'s)."""
+    s = h / blend_time
+    g = [0.0, 0.0, 0.0, 0.0]
+    for _, d_w, z_re, z_im, W in band_power(lowpass_order, lowpass_corner, f_lag,
+                                            highpass_corner, band_lowpass_corner, h):
         # Q_θ = (A + j E) / (1 − (1 − s) z⁻¹) with z⁻¹ = z_re + j z_im
         num_re = (1.0 - s) * 0.5 * h * (1.0 + z_re)
         num_im = (1.0 - s) * 0.5 * h * z_im + s * r_y / gravity * d_w

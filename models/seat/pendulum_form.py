@@ -45,6 +45,7 @@ from models.conditioning.online import (
     first_order_lag,
     highpass_steady_state,
 )
+from models.seat import imu_noise
 from models.vector_layout import VectorLayout, VectorView
 
 #: Corner of the weighting ``W`` (Hz) unless the pendulum's own ``1/(2π√τ)`` is higher.
@@ -101,12 +102,41 @@ def _weighted_biquad(n0, n1, n2, r, h: float) -> ca.SX:
                       den[2] / den[0])
 
 
+def _lever(P: VectorView):
+    """``τ = r_y/g`` (s²)."""
+    return ca.fmax(P["inclinometer[2]"], 0.0) / ca.fmax(P["gravity"], 1e-9)
+
+
+def weight_time(P: VectorView):
+    """The weighting's time constant ``r`` (s): its corner at :data:`WEIGHT_HZ` or at the
+    pendulum's own ``1/(2π√τ)`` if higher, at most :data:`WEIGHT_MAX_HZ`."""
+    return ca.fmax(ca.fmin(ca.sqrt(_lever(P)), 1.0 / (2.0 * np.pi * WEIGHT_HZ)),
+                   1.0 / (2.0 * np.pi * WEIGHT_MAX_HZ))
+
+
+def reading_noise_gains(lowpass_order, lowpass_corner, f_lag, highpass_corner,
+                        band_lowpass_corner, r, h: float) -> ca.SX:
+    """``(g_pp, g_ṗṗ)``: the variances, per unit variance of the reading's white noise, that
+    the noise leaves in the form's band-passed tilt ``B[W[p]]`` and rate ``B[sW[p]]``, behind
+    the identification's conditioning (the corners and ``f_lag`` as
+    :func:`models.seat.imu_noise.band_power`'s, ``r`` the weighting's time constant):
+    ``(1/π) ∫ |L C B|² |W|² (1, ω_a²) dΩ``, ``|W|² = 1/(1 + r² ω_a²)²`` at the bilinear
+    transform's analog frequency ``ω_a``. Their cross term vanishes (``sW`` is ``W`` times
+    ``j ω_a``)."""
+    tilt, rate = 0.0, 0.0
+    for analog, _, _, _, w in imu_noise.band_power(lowpass_order, lowpass_corner, f_lag,
+                                                   highpass_corner, band_lowpass_corner, h):
+        weighted = w / (1.0 + (r * analog) ** 2) ** 2
+        tilt = tilt + weighted
+        rate = rate + weighted * analog**2
+    return ca.vertcat(tilt, rate)
+
+
 def constants(P: VectorView, h: float) -> ca.SX:
     """The pendulum form's constants (:func:`constants_layout`) from the inclinometer's height,
     its lag and gravity, for ``init``."""
-    lever = ca.fmax(P["inclinometer[2]"], 0.0) / ca.fmax(P["gravity"], 1e-9)
-    r = ca.fmax(ca.fmin(ca.sqrt(lever), 1.0 / (2.0 * np.pi * WEIGHT_HZ)),
-                1.0 / (2.0 * np.pi * WEIGHT_MAX_HZ))
+    lever = _lever(P)
+    r = weight_time(P)
     return constants_layout().assemble({
         "tilt": _weighted_biquad(1.0, 0.0, 0.0, r, h),
         "rate": _weighted_biquad(0.0, 1.0, 0.0, r, h),

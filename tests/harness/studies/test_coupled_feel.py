@@ -252,7 +252,7 @@ def _on_twice_its_ground(folder: Path, scenario: str, machine: str) -> Site:
 def test_an_outside_machine_finds_its_ground_as_the_shipped_one_does(folder, machine):
     """``selective_coupled_ground`` on each outside machine standing on a ground twice as
     stiff as its file's: within one paper cycle its feel comes within the issue's 0.02 of the
-    same design told the ground (measured 0.007 on the 6 t machine, 0.018 on the 20 t one),
+    same design told the ground (measured 0.001 on the 6 t machine, 0.002 on the 20 t one),
     because the identification's excitation threshold follows the machine's ground (a fixed
     3 kN·m left 0.030 and 0.033)."""
     site = _on_twice_its_ground(folder, "paper_cycle", machine)
@@ -265,10 +265,10 @@ def test_a_lifted_edge_before_the_first_impact_teaches_the_ground(folder):
     length on the ground, the plant's own contact share), and on full contact the base never
     swings enough to tell its ground. While the estimate is starting it learns from that spell
     through the inverse of the tracks' one-sided law, so it meets the impact on the site's
-    ground, not the file's (measured: ``k_b`` starts moving at 2.42 s, contact 0.92, and is at
-    0.84 of the truth at the first contact, 2.91 s; learning on full contact alone, it was
+    ground, not the file's (measured: ``k_b`` starts moving at 2.34 s, contact 0.90, and is at
+    1.09 of the truth at the first contact, 2.90 s; learning on full contact alone, it was
     still the file's, 0.5, and moved at 7.7 s), and the feel comes within the issue's 0.02 of
-    the design told the ground (measured 0.014; 0.062 learning on full contact alone, as
+    the design told the ground (measured 0.004; 0.062 learning on full contact alone, as
     measured with the earlier 0.9 margin on the kern)."""
     site = _on_twice_its_ground(folder, "bucket_impact", "big20")
     seat = site.run(site.design)

@@ -57,8 +57,8 @@ def estimates(u: np.ndarray, overrides: dict | None = None) -> tuple[np.ndarray,
 #: Bounds on the estimates' relative error: after the dig (12 s) to the end of the cycle, and at
 #: its end (measured, ground 0.5× / 2×: k 2.1 % / 1.4 % and c 4.6 % / 2.7 % after the dig, k
 #: 0.5 % / 0.5 % and c 2.2 % / 2.0 % at the end; from the gyro's form alone c was 8.1 % / 9.6 %
-#: after the dig; beyond the issue's grounds, 0.3× / 3×: k 1.3 % / 1.7 % and c 4.4 % / 3.2 %
-#: after the dig, k 0.2 % / 0.7 % and c 1.2 % / 3.0 % at the end). What they leave: the
+#: after the dig; beyond the issue's grounds, 0.3× / 3×: k 1.3 % / 1.6 % and c 4.4 % / 2.7 %
+#: after the dig, k 0.2 % / 0.7 % and c 1.2 % / 2.6 % at the end). What they leave: the
 #: payload's couple, which the plant's force estimate leaves out (1 to 3 % of the base's
 #: equation during the carry), the damping torque's share of the equation, a fifth of the
 #: elastic one at the rocking mode, so that every error of the equation weighs five times on
@@ -111,7 +111,7 @@ def test_a_noisier_imu_raises_the_excitation_it_learns_from():
     alone then swings more than ``identify_min_torque``'s default, and only the threshold's
     share of the measured noise (2.25 times its swing) keeps it from learning (with that share
     at 0 the estimate runs off to 0.17–0.26 of k_b); on paper_cycle's stiff ground the same IMU
-    still learns the ground within 10 % (measured 0.2 %, 2.7 %)."""
+    still learns the ground within 10 % (measured 0.1 %, 3.0 %)."""
     k, c = estimates(_at_rest(imu_noise=4e-3, seconds=60.0))
     assert np.all(k == K_FILE) and np.all(c == C_FILE)
     run = run_plant(load_scenario("paper_cycle"),
@@ -121,14 +121,32 @@ def test_a_noisier_imu_raises_the_excitation_it_learns_from():
     assert abs(c[-1] / (2.0 * C_FILE) - 1.0) <= 0.1
 
 
-@pytest.mark.parametrize("factor", [0.5, 2.0])
+def test_a_noisier_inclinometer_neither_teaches_it_at_rest_nor_keeps_it_from_learning():
+    """The pendulum form's regressors hold the inclinometer's noise: the form's excitation must
+    stand out of what the noise the unit measures on the reading gives there. With an
+    inclinometer ten times as noisy as the shipped one (1 mrad per sample) the machine at rest
+    for a minute teaches it nothing, and on paper_cycle's stiff ground the same inclinometer
+    still lets it learn the ground within 10 % (measured −0.7 %, −4.2 %)."""
+    k, c = estimates(_at_rest(seconds=60.0, inclinometer_noise=1e-3))
+    assert np.all(k == K_FILE) and np.all(c == C_FILE)
+    run = run_plant(load_scenario("paper_cycle"),
+                    overrides={"k_b": 2.0 * K_FILE, "c_b": 2.0 * C_FILE,
+                               "sigma_inclinometer": 1e-3})
+    k, c = estimates(run.signals[seat_input_columns(MACHINE.n)].to_numpy(dtype=float))
+    assert abs(k[-1] / (2.0 * K_FILE) - 1.0) <= 0.1
+    assert abs(c[-1] / (2.0 * C_FILE) - 1.0) <= 0.1
+
+
+@pytest.mark.parametrize("factor", [0.5, 2.0, 3.0])
 def test_feel_on_an_identified_ground_is_the_feel_on_the_known_one(factor):
     """The soil's feel of the coupled design identifying the ground against the same design
-    told the plant's ground in the first cycle, within the issue's 0.02 (measured 0.980 against
-    0.980 on 0.5×, 0.921 against 0.935 on 2×: on the stiff ground the first part of the dig,
-    before the estimate's first sample, runs on the file's values, half the ground's, and the
-    estimate's first jump hands the soil's part to the IMU for a moment; 0.897 without that
-    hand-over; over a shift the gap closes, see the next test)."""
+    told the plant's ground in the first cycle, within the issue's 0.02, also on a ground three
+    times the file's (measured 0.980 against 0.980 on 0.5×, 0.933 against 0.935 on 2×, 0.874
+    against 0.887 on 3×, where the file's ground gives 0.922, 0.885 and 0.761). On the stiff
+    grounds the reach-out before the dig rocks the base only slowly, and the pendulum form
+    learns from it because its threshold is the inclinometer's noise, not the gyro's (with the
+    gyro's noise as the threshold the estimate met the dig's first impact on the file's values
+    and the feel was 0.921 on 2× and 0.830 on 3×)."""
     run = ground_run(factor)
     u = run.signals[seat_input_columns(MACHINE.n)].to_numpy(dtype=float)
     truth, t = run.signals["true_ddq1_soil"].to_numpy(), run.signals["t"].to_numpy()
@@ -181,8 +199,8 @@ def test_the_estimate_is_the_same_whatever_the_seat_s_conditioning():
 def test_at_the_study_s_conditioning_the_ground_is_found_as_at_10_20_hz(factor):
     """bucket_impact at the unit's default conditioning (the study's 1:3 Hz, which attenuates
     the base's rocking by 8 to 23 dB): the identified ground ends within 10 % (measured k −0.3 %,
-    c +1.9 % on 0.5×; −0.8 %, −6.1 % on 2×) and the feel within 0.02 of the design told the
-    ground (0.464 against 0.422; 0.436 against 0.434). On one signal path shared with the seat
+    c +2.0 % on 0.5×; −0.7 %, −5.3 % on 2×) and the feel within 0.02 of the design told the
+    ground (0.463 against 0.422; 0.434 against 0.434). On one signal path shared with the seat
     the same runs ended c −63 % and +23 %, the soft ground's feel at 0.183."""
     scenario = load_scenario("bucket_impact")
     k_b, c_b = factor * K_FILE, factor * C_FILE
@@ -233,8 +251,7 @@ def test_a_glitch_of_the_imu_is_held_out(at):
     regressors for seconds (k_b ended at 0.28 of the truth), or the noise measurement (it never
     learnt). Its second difference is far beyond what the measured noise allows, so it is held
     like a bad sample (status bit 512 on that sample only) and the estimate ends as without
-    it, within 1 % (measured 0.002 % and 0.6 %: the held sample starts again the second of good
-    input that the pendulum form waits for)."""
+    it, within 1 % (measured below 0.001 % and 0.02 %)."""
     u = ground_record(2.0)
     glitched = u.copy()
     k_at = round(at * FS)
@@ -276,7 +293,7 @@ def test_the_estimates_in_use_are_within_their_bounds_from_the_first_sample():
 def test_a_ground_without_damping_still_has_its_stiffness_learnt():
     """A machine file whose ground has no damping (``c_b = 0``, within its range) and bounds
     that keep it so: the damping the regression is relative to is floored (k_b × 1e-12 s), so
-    k_b is still learnt (within 5 % on the stiff ground; measured 4.1 %) and c_b stays 0. Before,
+    k_b is still learnt (within 5 % on the stiff ground; measured 1.1 %) and c_b stays 0. Before,
     0/0 bounds silently kept the file's k_b for the whole run."""
     k, c = estimates(ground_record(2.0), {"c_b": 0.0, "c_b_min": 0.0, "c_b_max": 0.0})
     assert np.all(np.isfinite(k)) and np.all(c == 0.0)
@@ -288,13 +305,15 @@ def test_without_identification_the_file_values_are_in_use():
     assert np.all(k == K_FILE) and np.all(c == C_FILE)
 
 
-def _at_rest(imu_noise: float = 2e-3, seconds: float = 20.0, seed: int = 8) -> np.ndarray:
+def _at_rest(imu_noise: float = 2e-3, seconds: float = 20.0, seed: int = 8,
+             inclinometer_noise: float = 1e-4) -> np.ndarray:
     """The seat unit's inputs of the machine at rest at its nominal pose: the shipped sensors'
-    noise, the IMU's ``imu_noise`` (rad/s per sample) and bias 1 mrad/s."""
+    noise, the IMU's ``imu_noise`` (rad/s per sample) and bias 1 mrad/s, the inclinometer's
+    ``inclinometer_noise`` (rad per sample)."""
     rng = np.random.default_rng(seed)
     steps = round(seconds * FS)
     u = np.tile(np.r_[MACHINE.base.q_nominal, 0.0, -4e3, 0.0], (steps, 1))
-    u[:, :4] += rng.normal(scale=[1e-4, 5e-5, 5e-5, 5e-5], size=(steps, 4))
+    u[:, :4] += rng.normal(scale=[inclinometer_noise, 5e-5, 5e-5, 5e-5], size=(steps, 4))
     u[:, 4:6] += rng.normal(scale=100.0, size=(steps, 2))
     u[:, 6] += 1e-3 + rng.normal(scale=imu_noise, size=steps)
     return u
@@ -362,8 +381,8 @@ class SeatSlave:
 def test_a_master_stepping_slower_than_the_unit_still_teaches_it(stride, k_bound, c_bound):
     """An OEM master at 10 ms and 20 ms communication steps: the unit runs two or four internal
     steps on each step's inputs, which repeat by design, not as a frozen sensor would; the
-    estimate of paper_cycle's stiff ground still comes within the bounds (measured k 0.9 % and
-    c 5.8 % at 10 ms, 0.6 % and 7.8 % at 20 ms, where the master samples the rocking at 50 Hz;
+    estimate of paper_cycle's stiff ground still comes within the bounds (measured k 0.8 % and
+    c 6.1 % at 10 ms, 0.6 % and 9.1 % at 20 ms, where the master samples the rocking at 50 Hz;
     the pendulum form's regressors hold no gyro noise, and the gyro's form's noise measured
     between new samples is scaled by the hold; that form alone ended c 15 % off at 20 ms). A
     frozen IMU on the slower master still freezes the estimate."""
@@ -418,7 +437,7 @@ def test_fmu_state_restore_includes_the_estimate():
     seat.close()
     np.testing.assert_array_equal(again, straight)
     np.testing.assert_array_equal(from_blob, straight)
-    # it did learn meanwhile: from the file's value, half the ground's, to within 3 % (1.7 %)
+    # it did learn meanwhile: from the file's value, half the ground's, to within 3 % (0.8 %)
     assert abs(straight[-1, 0] / (2.0 * K_FILE) - 1.0) <= 0.03
 
 
@@ -455,10 +474,10 @@ def test_while_the_estimate_moves_the_soil_s_part_goes_to_the_imu_in_proportion(
 def test_a_burst_that_tells_the_stiffness_leaves_the_damping_on_the_file_s_until_it_is_told():
     """bucket_impact's soft ground (0.5×), noise seed 4, at the study's conditioning: the
     impact's burst of rocking (2.3–2.5 s) tells the stiffness (measured within 1 %) and leaves
-    the damping's estimate 36 % low, its relative standard error 0.84, before the lift holds the
+    the damping's estimate 27 % low, its relative standard error 0.33, before the lift holds the
     estimate until 7.5 s. The damping in use stays the file's, twice the ground's, until the
-    data tell it, and the feel is within 0.02 of the design told the ground (measured 0.457
-    against 0.411; with the burst's damping in use, 0.354)."""
+    data tell it, and the feel is within 0.02 of the design told the ground (measured 0.460
+    against 0.411; with the burst's damping in use, 0.370)."""
     scenario = load_scenario("bucket_impact")
     k_b, c_b = 0.5 * K_FILE, 0.5 * C_FILE
     run = run_plant(scenario, overrides={"k_b": k_b, "c_b": c_b, "seed": 4})

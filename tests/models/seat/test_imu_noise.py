@@ -1,5 +1,6 @@
-"""The IMU rate noise as the ground's identification sees it, and the least squares' correction
-for it (models/seat/imu_noise.py, models/seat/identification.py)."""
+"""The IMU rate noise and the inclinometer's as the ground's identification sees them, and the
+least squares' correction for the IMU's (models/seat/imu_noise.py, models/seat/pendulum_form.py,
+models/seat/identification.py)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from models.conditioning.sizing import PASS_RIPPLE_DB, STOP_ATTENUATION_DB
 from models.conditioning.stencil import NINE_POINT
 from models.seat.identification import NOISE_SHARE_MAX, noise_corrected
 from models.seat.imu_noise import noise_gains, updated_variance
+from models.seat.pendulum_form import reading_noise_gains
 
 H = 0.005
 FS = 1.0 / H
@@ -62,6 +64,43 @@ def test_noise_gains_are_the_sums_of_the_paths_impulse_responses(pass_hz, stop_h
     # anti-correlated as an integral and a derivative are (E[θ α] = −E[ω²] for θ' = ω)
     assert abs(rate_acceleration) <= 1e-3 * np.sqrt(expected[2] * np.sum(expected[2]))
     assert expected[3] < 0
+
+
+def _reading_impulse_gains(pass_hz: float, stop_hz: float, f_lag: float,
+                           band: tuple[float, float], r: float) -> np.ndarray:
+    """``(g_pp, g_ṗṗ)`` as sums of squares of impulse responses built from scipy's designs: the
+    lag, the low-pass that ``buttord`` sizes, the pendulum form's weighting ``1/(1 + r s)²`` and
+    ``s/(1 + r s)²`` (bilinear) and the band's two Butterworths."""
+    steps = round(60.0 / H)
+    x = np.zeros(steps)
+    x[0] = 1.0
+    if f_lag > 0:
+        x = signal.lfilter(*signal.bilinear([1.0], [f_lag, 1.0], FS), x)
+    order, corner = signal.buttord(pass_hz, stop_hz, PASS_RIPPLE_DB, STOP_ATTENUATION_DB,
+                                   fs=FS)
+    x = signal.sosfilt(signal.butter(order, corner, output="sos", fs=FS), x)
+    weighting = [r * r, 2.0 * r, 1.0]
+    tilt = signal.lfilter(*signal.bilinear([1.0], weighting, FS), x)
+    rate = signal.lfilter(*signal.bilinear([1.0, 0.0], weighting, FS), x)
+    high = signal.butter(2, band[0], "high", output="sos", fs=FS)
+    low = signal.butter(2, band[1], output="sos", fs=FS)
+    p, q = (signal.sosfilt(low, signal.sosfilt(high, v)) for v in (tilt, rate))
+    return np.array([p @ p, q @ q])
+
+
+@pytest.mark.parametrize(("pass_hz", "stop_hz", "f_lag", "band", "weight_hz"), [
+    (10.0, 20.0, 0.01, (0.5, 3.0), 0.7),   # the shipped coupled design's
+    (1.0, 3.0, 0.0, (0.5, 3.0), 0.7),      # the study's conditioning cuts into the band
+    (10.0, 20.0, 0.05, (0.2, 5.0), 2.0),
+])
+def test_reading_noise_gains_are_the_sums_of_the_form_s_impulse_responses(
+        pass_hz, stop_hz, f_lag, band, weight_hz):
+    order, corner = signal.buttord(pass_hz, stop_hz, PASS_RIPPLE_DB, STOP_ATTENUATION_DB, fs=FS)
+    r = 1.0 / (2.0 * np.pi * weight_hz)
+    gains = np.array(reading_noise_gains(float(order), _prewarped(corner), f_lag,
+                                         _prewarped(band[0]), _prewarped(band[1]), r, H)).ravel()
+    assert gains == pytest.approx(_reading_impulse_gains(pass_hz, stop_hz, f_lag, band, r),
+                                  rel=0.005)
 
 
 @pytest.mark.parametrize("glitch", [False, True])

@@ -144,11 +144,11 @@ def stiff_fine_grading(seed: int):
 
 def test_fine_grading_s_stiff_ground_is_found_near_the_bound_of_both_sensors():
     """The scenario where the base swings least: over eight noise seeds the pendulum form ends
-    ``c_b`` within 10 % in at least seven (measured 8; the gyro's form 4: the gyro's own bound
+    ``c_b`` within 10 % in at least seven (measured 8; the gyro's form 2: the gyro's own bound
     is 13 %, within 10 % in one draw in two at best), and the spread of ``ln c_b`` is within
     twice the Cramér–Rao bound of an estimator that reads both sensors with the force
-    estimate's noise in the drive (measured 4.5 % against 3.7 %), its mean within two of that
-    bound (−0.9 %)."""
+    estimate's noise in the drive (measured 4.2 % against 3.7 %), its mean within two of that
+    bound (+0.7 %)."""
     machine = load_scenario("fine_grading").machine
     k_b, c_b = 2.0 * machine.base.k_b, 2.0 * machine.base.c_b
     design = {"coupled": 1, "F_lag": 0.01, "cond_pass_hz": 10.0, "cond_stop_hz": 20.0,
@@ -171,7 +171,7 @@ def test_a_plant_s_lagged_inclinometer_is_found_when_the_unit_is_told():
     """paper_cycle's stiff ground with the plant's inclinometer behind a 20 ms first-order
     low-pass of its own (``inclinometer_lag``, on its reading and noise): told the lag, ``c_b``
     ends within 10 % (measured −5.1 %); not told, beyond 30 % (+61 %). The gyro's form, which
-    reads the inclinometer only below 0.08 Hz, does not mind (−1.2 % either way)."""
+    reads the inclinometer only below 0.08 Hz, does not mind (−0.2 % either way)."""
     scenario = load_scenario("paper_cycle")
     machine = scenario.machine
     k_b, c_b = 2.0 * machine.base.k_b, 2.0 * machine.base.c_b
