@@ -24,18 +24,24 @@ def _prewarped(hz: float) -> float:
     return 2.0 * FS * np.tan(np.pi * hz / FS)
 
 
-def _impulse_gains(pass_hz: float, stop_hz: float, f_lag: float, band: tuple[float, float]):
-    """``(g_θθ, g_θω, g_ωω, g_θα)`` as sums of products of impulse responses, each path built
-    sample by sample from scipy's filter designs: the lag, the low-pass that ``buttord`` sizes,
-    the nine-point stencil, the complementary blend and the band's two Butterworths."""
-    steps = round(60.0 / H)
+def _conditioned_impulse(pass_hz: float, stop_hz: float, f_lag: float, steps: int) -> np.ndarray:
+    """A unit impulse through the lag and the low-pass that ``buttord`` sizes (scipy's
+    designs), ``steps`` samples."""
     x = np.zeros(steps)
     x[0] = 1.0
     if f_lag > 0:
         x = signal.lfilter(*signal.bilinear([1.0], [f_lag, 1.0], FS), x)
     order, corner = signal.buttord(pass_hz, stop_hz, PASS_RIPPLE_DB, STOP_ATTENUATION_DB,
                                    fs=FS)
-    x = signal.sosfilt(signal.butter(order, corner, output="sos", fs=FS), x)
+    return signal.sosfilt(signal.butter(order, corner, output="sos", fs=FS), x)
+
+
+def _impulse_gains(pass_hz: float, stop_hz: float, f_lag: float, band: tuple[float, float]):
+    """``(g_θθ, g_θω, g_ωω, g_θα)`` as sums of products of impulse responses, each path built
+    sample by sample from scipy's filter designs: the lag, the low-pass that ``buttord`` sizes,
+    the nine-point stencil, the complementary blend and the band's two Butterworths."""
+    steps = round(60.0 / H)
+    x = _conditioned_impulse(pass_hz, stop_hz, f_lag, steps)
     omega = np.concatenate([np.zeros(8), x])[:steps]
     alpha = np.concatenate([np.zeros(4), np.convolve(x, NINE_POINT[::-1])[:steps] / H])[:steps]
     s = H / BLEND
@@ -72,13 +78,7 @@ def _reading_impulse_gains(pass_hz: float, stop_hz: float, f_lag: float,
     lag, the low-pass that ``buttord`` sizes, the pendulum form's weighting ``1/(1 + r s)²`` and
     ``s/(1 + r s)²`` (bilinear) and the band's two Butterworths."""
     steps = round(60.0 / H)
-    x = np.zeros(steps)
-    x[0] = 1.0
-    if f_lag > 0:
-        x = signal.lfilter(*signal.bilinear([1.0], [f_lag, 1.0], FS), x)
-    order, corner = signal.buttord(pass_hz, stop_hz, PASS_RIPPLE_DB, STOP_ATTENUATION_DB,
-                                   fs=FS)
-    x = signal.sosfilt(signal.butter(order, corner, output="sos", fs=FS), x)
+    x = _conditioned_impulse(pass_hz, stop_hz, f_lag, steps)
     weighting = [r * r, 2.0 * r, 1.0]
     tilt = signal.lfilter(*signal.bilinear([1.0], weighting, FS), x)
     rate = signal.lfilter(*signal.bilinear([1.0, 0.0], weighting, FS), x)
