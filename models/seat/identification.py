@@ -323,8 +323,8 @@ def constants_layout() -> VectorLayout:
     """What the identification's step needs of its parameters alone, computed once by ``init``
     (:func:`constants`): the band's two biquads, the forgetting factor, the bounds of ϑ, the
     excitation's least variance, the settling time, the hand-over's rate and whether it is on,
-    the IMU noise's gains and the inclinometer noise's (:func:`pendulum_form.reading_noise_gains`)
-    into the band."""
+    the IMU noise's gains into the band and the inclinometer noise's
+    (:func:`models.seat.pendulum_form.reading_noise_gains`)."""
     layout = VectorLayout()
     layout.add("band", 2 * BIQUAD)
     layout.add("forget", 1)
