@@ -308,6 +308,11 @@ def test_fmu_runs_remove_their_unpacked_fmus_after_success_and_error(tmp_path, p
     assert list(private_tmp.iterdir()) == []
 
 
+def _unpacked_fmus(folder: Path) -> list[str]:
+    """The FMUs unpacked in ``folder`` (``salient-seat-<model>-<random>``), sorted."""
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith("salient-seat-"))
+
+
 @pytest.mark.parametrize(("stop", "status", "said"), [
     (signal.SIGINT, 130, "interrupted"),
     (signal.SIGTERM, 143, "terminated"),
@@ -325,10 +330,14 @@ def test_a_real_interrupt_of_an_fmu_run_cleans_up(tmp_path, private_tmp, stop, s
     process = subprocess.Popen(command, cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True,
                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
-    while len(list(private_tmp.iterdir())) < 3 and time.monotonic() < deadline:
+    while len(_unpacked_fmus(private_tmp)) < 3 and time.monotonic() < deadline:
         time.sleep(0.05)
-    unpacked = [p.name for p in private_tmp.iterdir()]
-    assert len(unpacked) == 3 and all(n.startswith("salient-seat-") for n in unpacked), unpacked
+    # other temporary folders come and go meanwhile (the C that CasADi generates to key the
+    # build cache): only the unpacked FMUs are waited for
+    unpacked = _unpacked_fmus(private_tmp)
+    assert [n.rsplit("-", 1)[0] for n in unpacked] == [
+        "salient-seat-ExcavatorPlant", "salient-seat-ExcavatorPlantTwin",
+        "salient-seat-SalientSeat"], unpacked
     assert process.poll() is None, process.stderr.read()
     time.sleep(0.5)
     process.send_signal(stop)
