@@ -323,8 +323,9 @@ def constants_layout() -> VectorLayout:
     """What the identification's step needs of its parameters alone, computed once by ``init``
     (:func:`constants`): the band's two biquads, the forgetting factor, the bounds of ϑ, the
     excitation's least variance, the settling time, the hand-over's rate and whether it is on,
-    the IMU noise's gains into the band and the inclinometer noise's
-    (:func:`models.seat.pendulum_form.reading_noise_gains`)."""
+    the IMU noise's gains into the band and what they give the excitation's variance per unit
+    noise variance (``k₀² g_θθ + c₀² g_ωω``), the same for the inclinometer's noise in the
+    pendulum form (:func:`models.seat.pendulum_form.reading_noise_gains`)."""
     layout = VectorLayout()
     layout.add("band", 2 * BIQUAD)
     layout.add("forget", 1)
@@ -334,8 +335,9 @@ def constants_layout() -> VectorLayout:
     layout.add("settle_rate", 1)
     layout.add("settle_on", 1)
     layout.add("noise_gains", 4)
+    layout.add("noise_spread_gain", 1)
     layout.add("pendulum", pendulum_form.CONSTANTS_SIZE)
-    layout.add("reading_gains", 2)
+    layout.add("reading_spread_gain", 1)
     return layout
 
 
@@ -353,6 +355,13 @@ def constants(P: VectorView, latency, h: float, lowpass_order, lowpass_corner,
     c0 = prior_damping(P)
     low, high = P["k_b_min"] / P["k_b"], P["k_b_max"] / P["k_b"]
     c_low, c_high = P["c_b_min"] / c0, P["c_b_max"] / c0
+    gains = imu_noise.noise_gains(
+        lowpass_order, lowpass_corner, f_lag, band_highpass, band_lowpass,
+        P["pitch_blend_time"], P["inclinometer[2]"], ca.fmax(P["gravity"], 1e-9), h)
+    reading_gains = pendulum_form.reading_noise_gains(
+        lowpass_order, lowpass_corner, f_lag, band_highpass, band_lowpass,
+        pendulum_form.weight_time(P), h)
+    k0 = P["k_b"]
     return constants_layout().assemble({
         "band": ca.vertcat(butterworth_highpass2(P["identify_highpass_hz"], 1.0 / h),
                            butterworth_lowpass2(P["identify_lowpass_hz"], 1.0 / h)),
@@ -362,13 +371,10 @@ def constants(P: VectorView, latency, h: float, lowpass_order, lowpass_corner,
         "settle": ca.fmax(SETTLE_TIME, 3.0 * latency),
         "settle_rate": ca.fmax(P["identify_settle_rate"], 1e-300),
         "settle_on": P["identify_settle_rate"] > 0,
-        "noise_gains": imu_noise.noise_gains(
-            lowpass_order, lowpass_corner, f_lag, band_highpass, band_lowpass,
-            P["pitch_blend_time"], P["inclinometer[2]"], ca.fmax(P["gravity"], 1e-9), h),
+        "noise_gains": gains,
+        "noise_spread_gain": k0 * k0 * gains[0] + c0 * c0 * gains[2],
         "pendulum": pendulum_form.constants(P, h),
-        "reading_gains": pendulum_form.reading_noise_gains(
-            lowpass_order, lowpass_corner, f_lag, band_highpass, band_lowpass,
-            pendulum_form.weight_time(P), h),
+        "reading_spread_gain": k0 * k0 * reading_gains[0] + c0 * c0 * reading_gains[1],
     })
 
 
@@ -398,13 +404,11 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
     variance, count = imu_noise.updated_variance(S["noise"][0], S["noise"][1],
                                                  base.rate_second, three_usable, spacing, h)
     gains = K["noise_gains"]
-    noise_spread = variance * (k0 * k0 * gains[0] + c0 * c0 * gains[2])
-    reading_second = base.raw_reading - 2.0 * S["readings"][0] + S["readings"][1]
+    noise_spread = variance * K["noise_spread_gain"]
     reading_variance, reading_count = imu_noise.updated_variance(
-        S["reading_noise"][0], S["reading_noise"][1], reading_second, three_usable, spacing, h)
-    reading_gains = K["reading_gains"]
-    reading_spread = reading_variance * (k0 * k0 * reading_gains[0]
-                                         + c0 * c0 * reading_gains[1])
+        S["reading_noise"][0], S["reading_noise"][1],
+        _second_difference(base.raw_reading, S["readings"]), three_usable, spacing, h)
+    reading_spread = reading_variance * K["reading_spread_gain"]
 
     equation = pendulum_form.pendulum_equation(S["pendulum"], base.pendulum, started,
                                                K["pendulum"])
@@ -413,14 +417,14 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
         ca.logic_and(running, since_bad >= PENDULUM_WAIT - SETTLE_TIME), K["band"])
     pendulum = ca.logic_and(ca.logic_and(P["identify_pendulum"] > 0.5, kern <= KERN_SHARE_MAX),
                             since_bad >= PENDULUM_WAIT)
-    pendulum_moments = running_moments(S["pendulum_moments"],
-                                       ca.vertcat(k0 * tilt_p, c0 * rate_p), started, h)
+    pendulum_torques = ca.vertcat(k0 * tilt_p, c0 * rate_p)
+    pendulum_moments = running_moments(S["pendulum_moments"], pendulum_torques, started, h)
     excited = ca.if_else(pendulum,
                          is_excited(pendulum_moments, reading_spread, K["min_spread"]),
                          is_excited(moments, noise_spread, K["min_spread"]))
 
     torque_unit = k0 * PRIOR_TILT
-    phi = ca.if_else(pendulum, ca.vertcat(k0 * tilt_p, c0 * rate_p), torques) / torque_unit
+    phi = ca.if_else(pendulum, pendulum_torques, torques) / torque_unit
     error = ca.if_else(pendulum, y_p, y_f) / torque_unit - ca.dot(phi, theta_est)
     P_phi = cov @ phi
     gain = P_phi / (forget + ca.dot(phi, P_phi))
@@ -464,6 +468,11 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
                          pendulum_moments, reading_variance, reading_count,
                          _kept_samples(S["readings"], base.raw_reading, base)),
     )
+
+
+def _second_difference(sample, kept: ca.SX):
+    """``sample`` less twice the newer kept sample plus the older (:func:`_kept_samples`)."""
+    return sample - 2.0 * kept[0] + kept[1]
 
 
 def _kept_samples(kept: ca.SX, sample, base: BaseMeasurement) -> ca.SX:
@@ -529,7 +538,7 @@ def rate_glitch(rate, state: ca.SX, spacing):
     allows (:func:`models.seat.imu_noise.is_glitch`): an implausible sample, which the input
     checks then hold. ``spacing``: internal steps per new sample."""
     S = state_layout().view(state)
-    second = rate - 2.0 * S["rates"][0] + S["rates"][1]
+    second = _second_difference(rate, S["rates"])
     return imu_noise.is_glitch(second, S["noise"][0], S["noise"][1], spacing), second
 
 

@@ -182,8 +182,8 @@ def pendulum_equation(state: ca.SX, signals: PendulumSignals, started,
     lagged, lagged_next = [], []
     for i, x in enumerate([signals.drive, signals.M11_accel * signals.alpha,
                            signals.M11_rate * signals.alpha]):
-        y, following = biquad_step_from(K["sensor_lag"], S["lagged"][2 * i : 2 * i + 2], x, started,
-                                 biquad_steady_state)
+        y, following = biquad_step_from(K["sensor_lag"], S["lagged"][2 * i : 2 * i + 2], x,
+                                        started, biquad_steady_state)
         lagged.append(y)
         lagged_next.append(following)
     drive, curvature, slope = lagged
@@ -202,7 +202,7 @@ def pendulum_equation(state: ca.SX, signals: PendulumSignals, started,
     # W[p], sW[p], (1 − τs²)W[d], s²W[p], W[M̈₁₁ α], sW[Ṁ₁₁ α]
     tilt, rate, drive, accel, inertia_curvature, inertia_rate = out
     lowpassed, moment_next = biquad_step_from(K["moment"], S["moment"], accel, started,
-                                       biquad_steady_state)
+                                              biquad_steady_state)
     moment = K["moment_gain"] * lowpassed
     lever = K["lever"]
     inertial = signals.M11 * accel - signals.M11_rate * moment
