@@ -13,8 +13,10 @@ step runs, in order, one function per stage:
    :func:`models.seat.imu_noise.is_glitch`). A bad channel is replaced by its last good value;
    when the bad spell lasts beyond ``hold_time`` the command fades to zero over ``fade_time``,
    and ramps back at the same rate when good input returns.
-2. :func:`signal_path`: the joint angles and the IMU rate pass the bucket-force estimate's
-   first-order lag ``F_lag`` (so that every signal is equally late); the study's Butterworth
+2. :func:`signal_path`: the inputs are brought to the bucket-force estimate's instant
+   (``F_lag``, :func:`aligned_inputs`: on the seat command's path the force's lag undone and
+   every input delayed by an all-pass of the same delay; on the identification's the joint
+   angles and the IMU rate through the same lag); the study's Butterworth
    low-pass (``buttord`` from ``cond_pass_hz``/``cond_stop_hz``, 3 dB / 25 dB) runs forward only
    on q, F and omega_seat; the nine-point stencil runs with a 4-sample delay per
    differentiation; every signal is delayed to the time base of ``ddq`` (8 samples behind the
@@ -60,6 +62,7 @@ import numpy as np
 
 from models.conditioning.online import (
     BIQUAD,
+    IDENTITY,
     LOWPASS_SECTIONS,
     MAX_ORDER,
     bandstop2,
@@ -72,7 +75,9 @@ from models.conditioning.online import (
     buttord_order,
     cascade_steady_state,
     cascade_step,
+    first_order_allpass,
     first_order_lag,
+    lag_undone_allpass,
     nine_point_causal,
 )
 from models.conditioning.sizing import PASS_RIPPLE_DB, STOP_ATTENUATION_DB
@@ -95,6 +100,10 @@ STOP_PER_PASS = 3.0
 ALIGN_DELAY = 2 * STENCIL_DELAY
 #: Longest bucket-force lag the joint path can be matched to (s).
 MAX_F_LAG = 0.5
+#: Highest gain of the lead that undoes the bucket force's lag on the seat command's path
+#: (``F_lag_restore``), reached far above the lag's corner: it bounds how much of the force
+#: estimate's noise there the lead lifts.
+F_LAG_LEAD_MAX = 8.0
 #: The hand-over's share while the identified ground moves reaches the seat command's signal
 #: path as late as that path's latency exceeds the identification's (:func:`ground`), through a
 #: delay line sampled every ``HANDOVER_TICK`` steps (20 ms: the share is smoothed over
@@ -214,8 +223,13 @@ def design_parameters(machine: Machine) -> tuple[Variable, ...]:
     return (
         *base_pitch.pitch_parameters(machine),
         _par("F_lag", "time constant of the bucket-force estimate's first-order lag; the joint"
-             " angles and the IMU rate pass the same lag (latency grows by it)", 0.0, "s", lo=0,
-             hi=MAX_F_LAG),
+             " angles and the IMU rate are delayed to the force's instant (latency grows by it)",
+             0.0, "s", lo=0, hi=MAX_F_LAG),
+        _par("F_lag_restore", "1 = the seat command's path undoes the force's lag on its size"
+             " (a lead, its gain at most 8) and delays the joint angles and the IMU rate by an"
+             " all-pass of the same delay, so the estimate keeps the truth's size at every"
+             " frequency; 0 = they pass the force's lag too (the estimate is the truth through"
+             " the lag)", 1, type_="Boolean"),
         *coupled_model.coupled_parameters(machine),
         *identification.identification_parameters(machine),
         _par("seat_scale", "scale of the seat command's acceleration (motion cueing's scale"
@@ -319,6 +333,8 @@ def state_layout(n: int) -> VectorLayout:
     layout = VectorLayout()
     layout.add("started", 1)
     layout.add("lag", (n + 1) * 2)
+    layout.add("seat_lag", (n + 1) * 2)
+    layout.add("restore", 2 * 2)
     layout.add("signals", signal_path_layout(n).size)
     layout.add("ground_signals", signal_path_layout(n).size)
     layout.add("seat_sel", 3)
@@ -354,6 +370,8 @@ def constants_layout() -> VectorLayout:
     layout.add("bandstop", BIQUAD)
     layout.add("post", BIQUAD)
     layout.add("lag", BIQUAD)
+    layout.add("seat_lag", BIQUAD)
+    layout.add("restore", BIQUAD)
     layout.add("identify", identification.CONSTANTS_SIZE)
     layout.add("order")
     layout.add("latency")
@@ -420,6 +438,7 @@ def _init_function(params: tuple[Variable, ...], n: int, layout: VectorLayout) -
     p = ca.SX.sym("p", len(params))
     P = VectorLayout.of_names(v.name for v in params).view(p)
     f_lag = ca.fmin(ca.fmax(P["F_lag"], 0.0), MAX_F_LAG)
+    restore = P["F_lag_restore"] > 0.5
     seat = lowpass_design(P["cond_pass_hz"], P["cond_stop_hz"], f_lag, STEP_SIZE)
     under = lowpass_design(P["identify_cond_pass_hz"], P["identify_cond_stop_hz"], f_lag,
                            STEP_SIZE)
@@ -432,6 +451,10 @@ def _init_function(params: tuple[Variable, ...], n: int, layout: VectorLayout) -
         "bandstop": bandstop,
         "post": post,
         "lag": first_order_lag(f_lag, fs),
+        "seat_lag": ca.if_else(restore, first_order_allpass(f_lag, fs),
+                               first_order_lag(f_lag, fs)),
+        "restore": ca.if_else(restore, lag_undone_allpass(f_lag, F_LAG_LEAD_MAX, fs),
+                              ca.DM(IDENTITY)),
         "identify": identification.constants(P, under.latency, STEP_SIZE, under.order,
                                              under.corner, f_lag),
         "order": seat.order,
@@ -582,17 +605,33 @@ class Conditioned:
     :func:`signal_path`, of the state part that holds the path."""
 
 
+def _filtered(signals: list, channels: list[int], coeffs: ca.SX, stored: ca.SX, started):
+    """``signals`` with the ``channels`` through the unit-DC-gain biquad ``coeffs`` (each from
+    its ``stored`` state, or resting at its input at the first sample), and the next states."""
+    out = list(signals)
+    rest = ca.vertcat(*[biquad_steady_state(coeffs, signals[i]) for i in channels])
+    state = ca.if_else(started, stored, rest)
+    following = []
+    for k, i in enumerate(channels):
+        out[i], s = biquad_step(coeffs, state[2 * k : 2 * k + 2], signals[i])
+        following.append(s)
+    return out, ca.vertcat(*following)
+
+
 def aligned_inputs(clean: ca.SX, S: VectorView, C: VectorView, started, n: int):
-    """Stage 2a: the inputs with the joint angles and the IMU rate through the bucket force's
-    lag (``F_lag``), and the lag's next states (``lag``); both signal paths start from them."""
-    out = [clean[i] for i in range(n + 3)]
-    rest = ca.vertcat(*[biquad_steady_state(C["lag"], clean[i]) for i in [*range(n), n + 2]])
-    state = ca.if_else(started, S["lag"], rest)
-    lag_next = []
-    for k, i in enumerate([*range(n), n + 2]):
-        out[i], s = biquad_step(C["lag"], state[2 * k : 2 * k + 2], clean[i])
-        lag_next.append(s)
-    return out, ca.vertcat(*lag_next)
+    """Stage 2a: the inputs brought to the bucket force's instant (``F_lag``, models/README.md
+    §4.2), once per signal path; returns ``(seat, ground, state)``.
+
+    The identification's path puts the joint angles and the IMU rate through the force's
+    first-order lag (state ``lag``). The seat command's path does the same without
+    ``F_lag_restore``; with it, they pass the all-pass of the same delay (``seat_lag``) and the
+    force passes the lag undone, then that all-pass (``restore``)."""
+    joints = [*range(n), n + 2]
+    signals = [clean[i] for i in range(n + 3)]
+    ground, lag_next = _filtered(signals, joints, C["lag"], S["lag"], started)
+    seat, seat_lag_next = _filtered(signals, joints, C["seat_lag"], S["seat_lag"], started)
+    seat, restore_next = _filtered(seat, [n, n + 1], C["restore"], S["restore"], started)
+    return seat, ground, {"lag": lag_next, "seat_lag": seat_lag_next, "restore": restore_next}
 
 
 def conditioning(aligned: list, clean: ca.SX, S: VectorView, sections: ca.SX, started, n: int,
@@ -971,13 +1010,13 @@ def _step_function(
 
     checks = safety(u, S, P, n, h)
     started = S["started"] > 0.5
-    aligned, lag_next = aligned_inputs(checks.clean, S, C, started, n)
+    aligned, ground_aligned, aligned_state = aligned_inputs(checks.clean, S, C, started, n)
     signals = signal_path(aligned, checks.clean, S, "signals", C["lowpass"], P, started, n, h)
     model = decomposition(signals, P, n)
     # the ground's identification on its own signal path: its band needs the base's rocking,
     # which a seat conditioning as narrow as the study's (1 Hz) takes out
-    ground_signals = signal_path(aligned, checks.clean, S, "ground_signals", C["ground_lowpass"],
-                                 P, started, n, h)
+    ground_signals = signal_path(ground_aligned, checks.clean, S, "ground_signals",
+                                 C["ground_lowpass"], P, started, n, h)
     under = ground(checks, ground_signals, decomposition(ground_signals, P, n), u, S, C, P,
                    started, n, h)
     transfer = seat_transfer(model, signals, under, S, P, started, n, h)
@@ -991,7 +1030,7 @@ def _step_function(
                         command, transfer, C)
     assert y.numel() == n_y
 
-    x_next = layout.assemble({"started": 1.0, "lag": lag_next} | signals.state
+    x_next = layout.assemble({"started": 1.0} | aligned_state | signals.state
                              | ground_signals.state | transfer.state | chosen.state
                              | command.state | checks.memory | under.state)
     # cse: the stages share subexpressions (the ground's moment's share of the tracks' kern,

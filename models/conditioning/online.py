@@ -178,6 +178,46 @@ def nine_point_causal(window: list, h: float):
 def first_order_lag(tau, fs) -> ca.SX:
     """The first-order lag ``1 / (τ s + 1)`` as a biquad (bilinear, so its DC group delay is
     exactly ``τ``); identity when ``τ`` is not positive (the option is off)."""
-    section = _first_order_lowpass(1.0 / ca.fmax(tau, 1e-12), fs)
-    on = tau > 0
+    return _identity_unless(tau > 0, _first_order_lowpass(1.0 / ca.fmax(tau, 1e-12), fs))
+
+
+def _bilinear_first_order(num, den, fs) -> list:
+    """Bilinear transform of ``(n0 + n1 s) / (d0 + d1 s)`` as a biquad with b2 = a2 = 0."""
+    k = 2.0 * fs
+    (n0, n1), (d0, d1) = num, den
+    a0 = d0 + d1 * k
+    return [(n0 + n1 * k) / a0, (n0 - n1 * k) / a0, 0.0, (d0 - d1 * k) / a0, 0.0]
+
+
+def _bilinear_second_order(num, den, fs) -> list:
+    """Bilinear transform of ``(n0 + n1 s + n2 s²) / (d0 + d1 s + d2 s²)`` as a biquad."""
+    k = 2.0 * fs
+    (n0, n1, n2), (d0, d1, d2) = num, den
+    a0 = d0 + d1 * k + d2 * k * k
+    return [(n0 + n1 * k + n2 * k * k) / a0, (2.0 * n0 - 2.0 * n2 * k * k) / a0,
+            (n0 - n1 * k + n2 * k * k) / a0, (2.0 * d0 - 2.0 * d2 * k * k) / a0,
+            (d0 - d1 * k + d2 * k * k) / a0]
+
+
+def _identity_unless(on, section: list) -> ca.SX:
+    """``section``'s coefficients where ``on``, the identity's elsewhere."""
     return ca.vertcat(*[ca.if_else(on, c, i) for c, i in zip(section, IDENTITY, strict=True)])
+
+
+def first_order_allpass(tau, fs) -> ca.SX:
+    """The all-pass ``(1 − τ s/2) / (1 + τ s/2)`` (the first-order Padé form of a delay ``τ``):
+    gain 1 at every frequency, DC group delay exactly ``τ`` (bilinear); identity when ``τ`` is not
+    positive."""
+    return _identity_unless(tau > 0, _bilinear_first_order((1.0, -0.5 * tau), (1.0, 0.5 * tau),
+                                                           fs))
+
+
+def lag_undone_allpass(tau, gain_max, fs) -> ca.SX:
+    """``(1 + τ s)(1 − τ s/2) / ((1 + τ s/gain_max)(1 + τ s/2))``: the first-order lag
+    ``1/(1 + τ s)`` undone (its lead's gain held to ``gain_max`` at high frequency), then the
+    all-pass delay of :func:`first_order_allpass`; a signal that passed the lag leaves it as if it
+    had passed the all-pass alone, below the lead's limit. Identity when ``τ`` is not positive."""
+    g = ca.fmax(gain_max, 1.0)
+    num = (1.0, 0.5 * tau, -0.5 * tau * tau)
+    den = (1.0, tau * (1.0 / g + 0.5), 0.5 * tau * tau / g)
+    return _identity_unless(tau > 0, _bilinear_second_order(num, den, fs))

@@ -320,11 +320,14 @@ def lagged_force_record(lag: float):
     return u, run.signals["true_ddq1"].to_numpy()
 
 
-def lagged_truth(x: np.ndarray, lag: float) -> np.ndarray:
-    """The true seat acceleration through what the unit does to every signal: the first-order
-    lag (scipy's bilinear transform of 1/(τs + 1)), the 10:20 Hz low-pass, 8 samples."""
+def lagged_truth(x: np.ndarray, lag: float, restore: bool = True) -> np.ndarray:
+    """The true seat acceleration through what the unit does to every signal: the all-pass
+    delay ``(1 − τs/2)/(1 + τs/2)`` (with ``F_lag_restore``) or the first-order lag
+    ``1/(τs + 1)`` (without; each scipy's bilinear transform), the 10:20 Hz low-pass, 8
+    samples."""
     if lag > 0:
-        b, a = signal.bilinear([1.0], [lag, 1.0], fs=FS)
+        num, den = ([-0.5 * lag, 1.0], [0.5 * lag, 1.0]) if restore else ([1.0], [lag, 1.0])
+        b, a = signal.bilinear(num, den, fs=FS)
         x = signal.lfilter(b, a, x, zi=signal.lfilter_zi(b, a) * x[0])[0]
     return causal_conditioned(x, 10.0, 20.0)
 
@@ -333,23 +336,26 @@ def lagged_truth(x: np.ndarray, lag: float) -> np.ndarray:
 UNMATCHED_GAIN_MIN = {0.01: 1.04, 0.03: 1.13, 0.05: 1.20}
 
 
+@pytest.mark.parametrize("restore", [True, False])
 @pytest.mark.parametrize("lag", [0.0, 0.01, 0.03, 0.05])
-def test_matched_force_lag_keeps_the_estimate_true(lag):
+def test_matched_force_lag_keeps_the_estimate_true(lag, restore):
     """With F_lag set to the force estimate's lag, alpha_total's least-squares gain against the
-    truth on the same time base stays within 1 % (measured 0.06 % with the true force, 0.5 to
-    0.9 % low with the lagged estimate); without it the lagged force overestimates the seat's
+    truth on the same time base stays within 3 % with the lag undone on the force (the truth
+    through the all-pass delay: measured 0.06 %, 0.06 %, 1.0 % and 2.0 % high at 0 … 50 ms) and
+    within 1 % without (the truth through the lag too: 0.06 % with the true force, 0.5 to 0.9 %
+    low with the lagged estimate); without F_lag the lagged force overestimates the seat's
     acceleration, the more the later it is."""
     u, truth = lagged_force_record(lag)
     settled = slice(400, None)
 
     def gain(f_lag: float) -> float:
         seat = run_seat(load_machine(), u, {"cond_pass_hz": 10.0, "cond_stop_hz": 20.0,
-                                            "F_lag": f_lag})
+                                            "F_lag": f_lag, "F_lag_restore": int(restore)})
         estimate = seat["alpha_total"].to_numpy()[settled]
-        reference = lagged_truth(truth, f_lag)[settled]
+        reference = lagged_truth(truth, f_lag, restore)[settled]
         return float(estimate @ reference / (reference @ reference))
 
-    assert gain(lag) == pytest.approx(1.0, abs=0.01)
+    assert gain(lag) == pytest.approx(1.0, abs=0.03 if restore else 0.01)
     if lag > 0.0:
         assert gain(0.0) >= UNMATCHED_GAIN_MIN[lag]
 
