@@ -13,22 +13,22 @@ harness's feel function.
 What is claimed, with the measured figures (models/README.md §4.5):
 
 - ``selective_coupled_soft`` keeps r >= 0.9 on paper_cycle on both machines (measured 0.953
-  and 0.957);
+  and 0.959);
 - its load is the load of the motion it is asked to reproduce, no more: the We-weighted
   r.m.s. of its command is within 5 % of the soil-caused motion's own on paper_cycle
-  (measured −1 % to 0 %; on every digging scenario and machine −13 % to +2 %), where the
+  (measured −0.5 % to +0.3 %; on every digging scenario and machine −13 % to +3 %), where the
   study's design sits lower only by missing that motion (its gain against the truth 0.26–0.32
   on paper_cycle);
 - on fine_grading on the 6 t machine the shortfall is the force sensor, not the model: with
-  the scenario's 250 N force noise the coupled path keeps r = 0.59, with a noise-free force
+  the scenario's 250 N force noise the coupled path keeps r = 0.57, with a noise-free force
   estimate 0.994, and no filter after it reaches 0.9 (the best linear one, fitted to the
   truth on other noise seeds, 0.829–0.874);
 - ``selective_coupled_scaled`` (0.40 of the soft design's size) loads less than the study's
   design even where the soil moves the machine most against what that design sees
   (sand_fast_cycle on the 20 t machine, where its scale was chosen), and on paper_cycle;
 - what fine grading asks of the force estimate, on every machine: with its noise at 8 % of the
-  grading force (r.m.s. over the contact) the soft design keeps r >= 0.9 (measured 0.924–0.952
-  over three machines and three noise seeds), at 20 % it does not (0.74–0.81);
+  grading force (r.m.s. over the contact) the soft design keeps r >= 0.9 (measured 0.913–0.950
+  over three machines and three noise seeds), at 20 % it does not (0.69–0.80);
 - ``selective_coupled_ground`` finds each machine's ground when it stands on twice its file's,
   also the 20 t machine in bucket_impact, whose tracks' edge lifts before the first impact.
 """
@@ -118,7 +118,7 @@ def test_no_filter_of_the_force_path_reaches_the_target_in_the_small_machines_fi
     command (0.3 s ahead, 0.5 s back: any delay the lag window admits), fitted by least
     squares to the truth itself on five noise seeds and judged on the sixth, stays below 0.9
     in every one of the six folds (measured 0.829–0.874), while it beats the soft design's 4 Hz
-    low-pass (measured 0.804 on the scenario's own seed)."""
+    low-pass (measured 0.796 on the scenario's own seed)."""
     scenario = _scenario(folder, "fine_grading", "mini6")
     runs = [_traces(scenario, "selective_coupled", (("seed", seed),)) for seed in range(1, 7)]
     t = runs[0]["t"]
@@ -142,9 +142,9 @@ def test_no_filter_of_the_force_path_reaches_the_target_in_the_small_machines_fi
 def test_scaled_coupled_design_keeps_more_feel_than_the_studys_with_less_load():
     """paper_cycle: ``selective_coupled_scaled`` (0.40 of the soft design) correlates better
     with the soil's motion than the study's design, carries more of its size, and its command
-    is smaller both ISO-weighted and in the 4–5 Hz band (measured: r 0.958 against 0.413, gain
-    0.34 against 0.29, We r.m.s. 0.71 and 4–5 Hz amplitude 0.46 of the study's design's; the
-    benchmark's mean load 0.31 against 0.53)."""
+    is smaller both ISO-weighted and in the 4–5 Hz band (measured: r 0.959 against 0.413, gain
+    0.35 against 0.29, We r.m.s. 0.72 and 4–5 Hz amplitude 0.48 of the study's design's; the
+    benchmark's mean load 0.31 against 0.52)."""
     scenario = str(scenario_path("paper_cycle"))
     scaled = _traces(scenario, "selective_coupled_scaled")
     study = _traces(scenario, "selective_ext")

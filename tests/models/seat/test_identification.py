@@ -141,8 +141,8 @@ def test_a_noisier_inclinometer_neither_teaches_it_at_rest_nor_keeps_it_from_lea
 def test_feel_on_an_identified_ground_is_the_feel_on_the_known_one(factor):
     """The soil's feel of the coupled design identifying the ground against the same design
     told the plant's ground in the first cycle, within the issue's 0.02, also on a ground three
-    times the file's (measured 0.980 against 0.980 on 0.5×, 0.933 against 0.935 on 2×, 0.874
-    against 0.887 on 3×, where the file's ground gives 0.922, 0.885 and 0.761). On the stiff
+    times the file's (measured 0.979 against 0.979 on 0.5×, 0.928 against 0.930 on 2×, 0.864
+    against 0.877 on 3×, where the file's ground gives 0.922, 0.882 and 0.760). On the stiff
     grounds the reach-out before the dig rocks the base only slowly, and the pendulum form
     learns from it because its threshold is the inclinometer's noise, not the gyro's (with the
     gyro's noise as the threshold the estimate met the dig's first impact on the file's values
@@ -219,8 +219,8 @@ def test_at_the_study_s_conditioning_the_ground_is_found_as_at_10_20_hz(factor):
 def test_over_a_shift_the_identified_ground_keeps_the_known_grounds_feel():
     """The first four 30 s cycles of shift_10min on the stiff ground (2×), where the first
     cycle's dig runs partly on the file's values: over them the identified design's soil
-    correlation is within 0.02 of the design told the ground (measured 0.888 against 0.887,
-    on the file's ground 0.834; over all twenty cycles 0.882 against 0.882)."""
+    correlation is within 0.02 of the design told the ground (measured 0.876 against 0.875,
+    on the file's ground 0.830; over all twenty cycles 0.870 against 0.871)."""
     factor = 2.0
     run = run_plant(replace(load_scenario("shift_10min"), duration=120.0),
                     overrides={"k_b": factor * K_FILE, "c_b": factor * C_FILE})
@@ -476,8 +476,8 @@ def test_a_burst_that_tells_the_stiffness_leaves_the_damping_on_the_file_s_until
     impact's burst of rocking (2.3–2.5 s) tells the stiffness (measured within 1 %) and leaves
     the damping's estimate 27 % low, its relative standard error 0.33, before the lift holds the
     estimate until 7.5 s. The damping in use stays the file's, twice the ground's, until the
-    data tell it, and the feel is within 0.02 of the design told the ground (measured 0.460
-    against 0.411; with the burst's damping in use, 0.370)."""
+    data tell it, and the feel is within 0.02 of the design told the ground (measured 0.461
+    against 0.412; with the burst's damping in use, 0.372)."""
     scenario = load_scenario("bucket_impact")
     k_b, c_b = 0.5 * K_FILE, 0.5 * C_FILE
     run = run_plant(scenario, overrides={"k_b": k_b, "c_b": c_b, "seed": 4})
