@@ -31,6 +31,7 @@ from models.seat_filter import (
 )
 from tests.helpers.compliant_base import compliant_base_record
 from tests.helpers.conditioning_reference import causal_conditioned, online_design
+from tests.helpers.feel_reference import brute_feel
 from tests.helpers.fmu_support import build, open_slave, run_slave, start, vrs
 
 FS = 200.0
@@ -358,6 +359,27 @@ def test_matched_force_lag_keeps_the_estimate_true(lag, restore):
     assert gain(lag) == pytest.approx(1.0, abs=0.03 if restore else 0.01)
     if lag > 0.0:
         assert gain(0.0) >= UNMATCHED_GAIN_MIN[lag]
+
+
+@pytest.mark.parametrize("lag", [0.03, 0.05])
+def test_the_coupled_design_keeps_the_soil_s_size_behind_a_late_force_estimate(lag):
+    """paper_cycle with the plant's force estimate 30 or 50 ms late and ``F_lag`` matched:
+    ``selective_coupled``'s command against the soil's own effect on the seat
+    (``true_ddq1_soil``, its best lag recomputed here) keeps the truth's size within 5 % with
+    the lag undone on the force (measured 0.988 and 0.987); with the joint signals lagged
+    instead it is 10 % small or more (0.886 and 0.785)."""
+    run = run_plant(load_scenario("paper_cycle"), overrides={"force_lag": lag})
+    u = run.signals[seat_input_columns(4)].to_numpy(dtype=float)
+    truth, t = run.signals["true_ddq1_soil"].to_numpy(), run.signals["t"].to_numpy()
+
+    def gain(restore: int) -> float:
+        seat = run_seat(load_machine(), u, {"coupled": 1, "w_ext": 1.0, "F_lag": lag,
+                                            "F_lag_restore": restore,
+                                            "cond_pass_hz": 10.0, "cond_stop_hz": 20.0})
+        return brute_feel(seat["seat_alpha"].to_numpy(), truth, t).gain
+
+    assert gain(1) == pytest.approx(1.0, abs=0.05)
+    assert gain(0) <= 0.9
 
 
 @pytest.mark.parametrize("f_lag", [0.0, 0.02, 0.05])
