@@ -68,6 +68,7 @@ from models.conditioning.online import (
     bandstop2,
     biquad_steady_state,
     biquad_step,
+    biquad_step_from,
     butterworth_corner,
     butterworth_dc_group_delay,
     butterworth_lowpass2,
@@ -439,6 +440,7 @@ def _init_function(params: tuple[Variable, ...], n: int, layout: VectorLayout) -
     P = VectorLayout.of_names(v.name for v in params).view(p)
     f_lag = ca.fmin(ca.fmax(P["F_lag"], 0.0), MAX_F_LAG)
     restore = P["F_lag_restore"] > 0.5
+    lag = first_order_lag(f_lag, fs)
     seat = lowpass_design(P["cond_pass_hz"], P["cond_stop_hz"], f_lag, STEP_SIZE)
     under = lowpass_design(P["identify_cond_pass_hz"], P["identify_cond_stop_hz"], f_lag,
                            STEP_SIZE)
@@ -450,9 +452,8 @@ def _init_function(params: tuple[Variable, ...], n: int, layout: VectorLayout) -
         "ground_lowpass": under.sections,
         "bandstop": bandstop,
         "post": post,
-        "lag": first_order_lag(f_lag, fs),
-        "seat_lag": ca.if_else(restore, first_order_allpass(f_lag, fs),
-                               first_order_lag(f_lag, fs)),
+        "lag": lag,
+        "seat_lag": ca.if_else(restore, first_order_allpass(f_lag, fs), lag),
         "restore": ca.if_else(restore, lag_undone_allpass(f_lag, F_LAG_LEAD_MAX, fs),
                               ca.DM(IDENTITY)),
         "identify": identification.constants(P, under.latency, STEP_SIZE, under.order,
@@ -609,11 +610,10 @@ def _filtered(signals: list, channels: list[int], coeffs: ca.SX, stored: ca.SX, 
     """``signals`` with the ``channels`` through the unit-DC-gain biquad ``coeffs`` (each from
     its ``stored`` state, or resting at its input at the first sample), and the next states."""
     out = list(signals)
-    rest = ca.vertcat(*[biquad_steady_state(coeffs, signals[i]) for i in channels])
-    state = ca.if_else(started, stored, rest)
     following = []
     for k, i in enumerate(channels):
-        out[i], s = biquad_step(coeffs, state[2 * k : 2 * k + 2], signals[i])
+        out[i], s = biquad_step_from(coeffs, stored[2 * k : 2 * k + 2], signals[i], started,
+                                     biquad_steady_state)
         following.append(s)
     return out, ca.vertcat(*following)
 

@@ -50,11 +50,27 @@ def _biquad_lowpass(zeta, omega_c, fs) -> list:
             (k * k - 2.0 * zeta * omega_c * k + omega_c * omega_c) / a0]
 
 
+def _bilinear_first_order(num, den, fs) -> list:
+    """Bilinear transform of ``(n0 + n1 s) / (d0 + d1 s)`` as a biquad with b2 = a2 = 0."""
+    k = 2.0 * fs
+    (n0, n1), (d0, d1) = num, den
+    a0 = d0 + d1 * k
+    return [(n0 + n1 * k) / a0, (n0 - n1 * k) / a0, 0.0, (d0 - d1 * k) / a0, 0.0]
+
+
+def bilinear_second_order(num, den, fs) -> list:
+    """Bilinear transform of ``(n0 + n1 s + n2 s²) / (d0 + d1 s + d2 s²)`` as a biquad."""
+    k = 2.0 * fs
+    (n0, n1, n2), (d0, d1, d2) = num, den
+    a0 = d0 + d1 * k + d2 * k * k
+    return [(n0 + n1 * k + n2 * k * k) / a0, (2.0 * n0 - 2.0 * n2 * k * k) / a0,
+            (n0 - n1 * k + n2 * k * k) / a0, (2.0 * d0 - 2.0 * d2 * k * k) / a0,
+            (d0 - d1 * k + d2 * k * k) / a0]
+
+
 def _first_order_lowpass(omega_c, fs) -> list:
     """Bilinear transform of ``omega_c / (s + omega_c)`` as a biquad with b2 = a2 = 0."""
-    k = 2.0 * fs
-    a0 = k + omega_c
-    return [omega_c / a0, omega_c / a0, 0.0, (omega_c - k) / a0, 0.0]
+    return _bilinear_first_order((omega_c, 0.0), (omega_c, 1.0), fs)
 
 
 def butterworth_lowpass_sections(order, omega_c, fs) -> ca.SX:
@@ -181,24 +197,6 @@ def first_order_lag(tau, fs) -> ca.SX:
     return _identity_unless(tau > 0, _first_order_lowpass(1.0 / ca.fmax(tau, 1e-12), fs))
 
 
-def _bilinear_first_order(num, den, fs) -> list:
-    """Bilinear transform of ``(n0 + n1 s) / (d0 + d1 s)`` as a biquad with b2 = a2 = 0."""
-    k = 2.0 * fs
-    (n0, n1), (d0, d1) = num, den
-    a0 = d0 + d1 * k
-    return [(n0 + n1 * k) / a0, (n0 - n1 * k) / a0, 0.0, (d0 - d1 * k) / a0, 0.0]
-
-
-def _bilinear_second_order(num, den, fs) -> list:
-    """Bilinear transform of ``(n0 + n1 s + n2 s²) / (d0 + d1 s + d2 s²)`` as a biquad."""
-    k = 2.0 * fs
-    (n0, n1, n2), (d0, d1, d2) = num, den
-    a0 = d0 + d1 * k + d2 * k * k
-    return [(n0 + n1 * k + n2 * k * k) / a0, (2.0 * n0 - 2.0 * n2 * k * k) / a0,
-            (n0 - n1 * k + n2 * k * k) / a0, (2.0 * d0 - 2.0 * d2 * k * k) / a0,
-            (d0 - d1 * k + d2 * k * k) / a0]
-
-
 def _identity_unless(on, section: list) -> ca.SX:
     """``section``'s coefficients where ``on``, the identity's elsewhere."""
     return ca.vertcat(*[ca.if_else(on, c, i) for c, i in zip(section, IDENTITY, strict=True)])
@@ -220,4 +218,4 @@ def lag_undone_allpass(tau, gain_max, fs) -> ca.SX:
     g = ca.fmax(gain_max, 1.0)
     num = (1.0, 0.5 * tau, -0.5 * tau * tau)
     den = (1.0, tau * (1.0 / g + 0.5), 0.5 * tau * tau / g)
-    return _identity_unless(tau > 0, _bilinear_second_order(num, den, fs))
+    return _identity_unless(tau > 0, bilinear_second_order(num, den, fs))

@@ -40,6 +40,7 @@ import numpy as np
 
 from models.conditioning.online import (
     BIQUAD,
+    bilinear_second_order,
     biquad_steady_state,
     biquad_step_from,
     first_order_lag,
@@ -94,12 +95,7 @@ CONSTANTS_SIZE = constants_layout().size
 
 def _weighted_biquad(n0, n1, n2, r, h: float) -> ca.SX:
     """Bilinear transform of ``(n0 + n1 s + n2 s²) / (1 + r s)²``."""
-    k = 2.0 / h
-    den = [1.0 + 2.0 * r * k + r * r * k * k, 2.0 - 2.0 * r * r * k * k,
-           1.0 - 2.0 * r * k + r * r * k * k]
-    num = [n0 + n1 * k + n2 * k * k, 2.0 * n0 - 2.0 * n2 * k * k, n0 - n1 * k + n2 * k * k]
-    return ca.vertcat(num[0] / den[0], num[1] / den[0], num[2] / den[0], den[1] / den[0],
-                      den[2] / den[0])
+    return ca.vertcat(*bilinear_second_order((n0, n1, n2), (1.0, 2.0 * r, r * r), 1.0 / h))
 
 
 def _lever(P: VectorView):
