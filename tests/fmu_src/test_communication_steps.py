@@ -27,7 +27,7 @@ from fmpy.fmi1 import FMICallException
 from models.fmu.model_description import MAX_COMMUNICATION_STEP
 from models.fmu.registry import unit_model
 from models.machine import load_machine
-from models.seat_filter import STATUS_FADING, STATUS_STALE
+from models.seat.variables import STATUS_FADING, STATUS_STALE
 from tests.helpers.fmu_master import H, Master, grid_record
 from tests.helpers.fmu_support import build, compile_driver
 from tests.helpers.replay import platform_library

@@ -25,7 +25,7 @@ import pytest
 
 from models.errors import UserError
 from models.fmu.step_model import ParameterOrderError, check_parameter_order, order_violations
-from models.seat_filter import STATUS_NONFINITE, STATUS_OUT_OF_RANGE
+from models.seat.variables import STATUS_NONFINITE, STATUS_OUT_OF_RANGE
 from tests.helpers.fmu_ctypes import Api
 from tests.helpers.fmu_master import Master, grid_record
 from tests.helpers.fmu_support import build

@@ -49,7 +49,7 @@ from models.fmu.registry import unit_model
 from models.fmu.step_model import order_violations
 from models.machine import load_machine
 from models.seat.imu_noise import GLITCH_FLOOR
-from models.seat_filter import (
+from models.seat.variables import (
     STATUS_CONDITIONING_ADJUSTED,
     STATUS_FADING,
     STATUS_GLITCH,

@@ -17,8 +17,7 @@ from models.fmu.registry import unit_model
 from models.fmu.step_model import StepModel
 from models.machine import Base, Link, Machine, Seat, load_machine
 from models.native import SequentialEvaluator
-from models.seat_filter import (
-    GROWTH_LIMIT,
+from models.seat.variables import (
     STATUS_CONDITIONING_ADJUSTED,
     STATUS_FADING,
     STATUS_INTERNAL,
@@ -26,9 +25,8 @@ from models.seat_filter import (
     STATUS_NONFINITE,
     STATUS_OUT_OF_RANGE,
     STATUS_STALE,
-    seat_filter_model,
-    state_layout,
 )
+from models.seat_filter import GROWTH_LIMIT, seat_filter_model, state_layout
 from tests.helpers.compliant_base import compliant_base_record
 from tests.helpers.conditioning_reference import causal_conditioned, online_design
 from tests.helpers.feel_reference import brute_feel

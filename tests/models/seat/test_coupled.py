@@ -21,7 +21,7 @@ from models.machine import Machine, load_machine
 from models.plant.hydraulics import actuators
 from models.plant.tracks import track_moment, tracks
 from models.seat.identification import KERN_SHARE_MAX, MIN_TILT_SWING, SETTLE_TIME
-from models.seat_filter import STATUS_BEYOND_RANGE
+from models.seat.variables import STATUS_BEYOND_RANGE
 from tests.helpers.conditioning_reference import causal_conditioned
 from tests.helpers.kinematics import geometric_model
 from tests.helpers.machines import scaled_machine_text

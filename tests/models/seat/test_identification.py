@@ -23,7 +23,7 @@ from models.seat.identification import (
     damping_in_use,
     innovation_mean_square,
 )
-from models.seat_filter import STATUS_FADING, STATUS_GLITCH, STATUS_GROUND_SETTLING
+from models.seat.variables import STATUS_FADING, STATUS_GLITCH, STATUS_GROUND_SETTLING
 from tests.helpers.fmu_support import build, open_slave, run_slave, vrs
 
 FS = 200.0
