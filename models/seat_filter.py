@@ -41,7 +41,9 @@ step runs, in order, one function per stage:
    (:func:`models.seat.identification.unsettled_share`).
 5. :func:`selection`: ``source_mode`` 0 uses ``alpha_sel``; 1 uses the IMU path ``alpha_imu``
    (derivative of the conditioned IMU pitch rate). Either then passes the optional 4–5 Hz
-   band-stop (``bandstop``) and the optional 2nd-order low-pass (``post_lowpass_hz`` > 0).
+   band-stop (``bandstop``) and the optional 2nd-order low-pass (``post_lowpass_hz`` > 0),
+   which with ``F_noise`` > 0 opens as far as the bucket force's 4–10 Hz content stands above
+   that noise (:mod:`models.seat.force_gate`, output ``post_open``).
 6. :func:`seat_command`: acceleration limited to ``alpha_max``, integrated with washout
    high-pass (``washout_hz``) to ``seat_omega`` (limited to ``omega_max``) and ``seat_theta``
    (limited to ``theta_max``).
@@ -88,7 +90,7 @@ from models.machine import Machine
 from models.machine_parameters import chain_vector, joint_names
 from models.mechanics.decomposition import decomposition_expressions, source_names
 from models.sampling import STEP_SIZE
-from models.seat import base_pitch, identification
+from models.seat import base_pitch, force_gate, identification
 from models.seat import coupled as coupled_model
 from models.seat.pendulum_form import PendulumSignals
 from models.seat.variables import (
@@ -179,6 +181,7 @@ def state_layout(n: int) -> VectorLayout:
     layout.add("handover_line", HANDOVER_TICKS)
     layout.add("handover_tick", 1)
     layout.add("post", 4)
+    layout.add("gate", force_gate.STATE_SIZE)
     layout.add("command", 2)
     layout.add("good", n + 3)
     layout.add("previous", n + 3)
@@ -735,20 +738,28 @@ class Selected:
     """The selected seat acceleration after the optional band-stop and low-pass."""
 
     alpha: ca.SX
+    open: ca.SX
+    """The share of the low-pass's complement passed (:mod:`models.seat.force_gate`)."""
     state: dict
-    """Next value of ``post``."""
+    """Next values of ``post`` and ``gate``."""
 
 
-def selection(alpha_sel, alpha_imu, S: VectorView, C: VectorView, P: VectorView,
-              started) -> Selected:
-    """Stage 5: model or IMU source, then the optional band-stop and low-pass."""
+def selection(alpha_sel, alpha_imu, checks: Safety, S: VectorView, C: VectorView,
+              P: VectorView, started, n: int, h: float) -> Selected:
+    """Stage 5: model or IMU source, then the optional band-stop and low-pass, the low-pass
+    opened as far as the bucket force's content stands above ``F_noise``
+    (:mod:`models.seat.force_gate`)."""
     selected = ca.if_else(P["source_mode"] > 0.5, alpha_imu, alpha_sel)
     rest = ca.vertcat(biquad_steady_state(C["bandstop"], 0.0),
                       biquad_steady_state(C["post"], 0.0))
     post = ca.if_else(started, S["post"], rest)
     stopped, bandstop_next = biquad_step(C["bandstop"], post[0:2], selected)
-    alpha, lowpass_next = biquad_step(C["post"], post[2:4], stopped)
-    return Selected(alpha, {"post": ca.vertcat(bandstop_next, lowpass_next)})
+    low, lowpass_next = biquad_step(C["post"], post[2:4], stopped)
+    share, gate_next = force_gate.open_share([checks.clean[n], checks.clean[n + 1]], S["gate"],
+                                             started, P["F_noise"], checks.spacing,
+                                             checks.held, h)
+    return Selected(low + share * (stopped - low), share,
+                    {"post": ca.vertcat(bandstop_next, lowpass_next), "gate": gate_next})
 
 
 # ---------------------------------------------------------------- 6. seat command
@@ -853,14 +864,14 @@ def _step_function(
     under = ground(checks, ground_signals, decomposition(ground_signals, P, n), u, S, C, P,
                    started, n, h)
     transfer = seat_transfer(model, signals, under, S, P, started, n, h)
-    chosen = selection(transfer.alpha_sel, signals.alpha_imu, S, C, P, started)
+    chosen = selection(transfer.alpha_sel, signals.alpha_imu, checks, S, C, P, started, n, h)
     command = seat_command(chosen.alpha, checks.gain, S, P, started, h)
 
     values = [command.alpha, command.omega, command.theta,
               *[model.tau[k] for k in range(n)], *[model.tau_ex[k] for k in range(n)],
               transfer.alpha_total, signals.alpha_imu, chosen.alpha]
-    y = guarded_outputs(values, [C["latency"], C["order"], under.k_b, under.c_b], checks,
-                        command, transfer, C)
+    y = guarded_outputs(values, [C["latency"], C["order"], under.k_b, under.c_b, chosen.open],
+                        checks, command, transfer, C)
     assert y.numel() == n_y
 
     x_next = layout.assemble({"started": 1.0} | aligned_state | signals.state

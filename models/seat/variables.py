@@ -122,6 +122,10 @@ def design_parameters(machine: Machine) -> tuple[Variable, ...]:
              " all-pass of the same delay, so the estimate keeps the truth's size at every"
              " frequency; 0 = they pass the force's lag too (the estimate is the truth through"
              " the lag)", 1, type_="Boolean"),
+        _par("F_noise", "r.m.s. noise of the bucket-force estimate, per component; > 0 opens the"
+             " post low-pass (post_lowpass_hz) as far as the force's 4-10 Hz content stands above"
+             " this noise: its complement passes with the share snr/(snr + 2), output post_open;"
+             " 0 = the low-pass as set", 0.0, "N", lo=0, hi=1e6),
         *coupled_model.coupled_parameters(machine),
         *identification.identification_parameters(machine),
         _par("seat_scale", "scale of the seat command's acceleration (motion cueing's scale"
@@ -197,5 +201,8 @@ def seat_outputs(n: int) -> tuple[Variable, ...]:
                  " base_identify, and not below c_b until the estimate's relative standard"
                  f" error falls below {identification.DAMPING_TOLD_ERROR:g}; else c_b)",
                  "N.m.s/rad"),
+        Variable("post_open", "output", "share of the post low-pass's complement passed, from the"
+                 " bucket force's 4-10 Hz content against F_noise: 0 = the low-pass as set, 1 ="
+                 " none"),
     ]
     return tuple(out)

@@ -1,0 +1,93 @@
+"""How far the post low-pass opens: the bucket force's content above its estimate's noise
+(models/README.md §4.6).
+
+A fixed low-pass after the coupled path trades one digging scenario for another. The force
+estimate's noise rings the model's boom and arm modes (4–7 Hz), which a low-pass removes; but in
+a hard dig or a landing the soil's own force moves the seat there too, and the same low-pass
+takes that away. What tells the two apart is the force itself: its content over
+:data:`BAND_LOW_HZ`–:data:`BAND_HIGH_HZ` against what the estimate's told noise ``F_noise``
+(r.m.s. per component) puts there.
+
+- Each component of the (checked, not yet conditioned) force passes the band-pass biquad of that
+  band; the sum of their squares is averaged over :data:`AVERAGING_TIME` (first order).
+- White noise of variance ``σ²`` per sample gives it ``2 σ² G`` on average, ``G`` the band-pass's
+  noise gain (the sum of its impulse response's squares). A master whose communication step
+  spans ``m`` internal steps holds each sample ``m`` times: its noise in the band is then about
+  ``m`` times larger, and ``m`` scales what is expected.
+- The signal-to-noise ratio is the average's excess over that, ``snr = max(P/(2 m σ² G) − 1,
+  0)``, and the low-pass's complement passes with the share ``snr/(snr + HALF_OPEN)``: a
+  Wiener gain that opens half where the force's content in the band is ``HALF_OPEN`` times its
+  noise's.
+
+The seat path's output is then ``low + share (x − low)``, ``x`` the selected acceleration
+before the low-pass and ``low`` after it: the low-pass as set where the force is noise, none
+where the soil's force dominates its band.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from models.conditioning.online import bilinear_second_order, biquad_step, highpass_steady_state
+
+#: The band (Hz) where the force estimate's noise rings the attachment's modes.
+BAND_LOW_HZ = 4.0
+BAND_HIGH_HZ = 10.0
+#: Averaging time (s) of the band's power.
+AVERAGING_TIME = 0.5
+#: The signal-to-noise ratio at which the complement passes half.
+HALF_OPEN = 2.0
+#: The noise gain's impulse response is summed over this many samples (its poles' radius is
+#: 0.83 at 200 Hz: the rest is below 1e-300).
+NOISE_GAIN_SAMPLES = 4000
+#: State: each component's band-pass (2 each), the averaged power, the internal steps per
+#: communication step of the last new sample.
+STATE_SIZE = 6
+
+
+def band_coefficients(fs: float) -> np.ndarray:
+    """The band-pass biquad ``(Ω2 − Ω1) s / (s² + (Ω2 − Ω1) s + Ω1 Ω2)`` (edges pre-warped,
+    bilinear transform): gain 1 at ``√(Ω1 Ω2)``, half power at the two edges."""
+    k = 2.0 * fs
+    w1 = k * np.tan(np.pi * BAND_LOW_HZ / fs)
+    w2 = k * np.tan(np.pi * BAND_HIGH_HZ / fs)
+    bw = w2 - w1
+    return np.array(bilinear_second_order((0.0, bw, 0.0), (w1 * w2, bw, 1.0), fs), dtype=float)
+
+
+def noise_gain(coeffs: np.ndarray) -> float:
+    """``Σ h[n]²`` of the biquad ``coeffs`` (``b0, b1, b2, a1, a2``): the output's variance per
+    unit variance of white input."""
+    b0, b1, b2, a1, a2 = (float(v) for v in coeffs)
+    total, s1, s2 = 0.0, 0.0, 0.0
+    for k in range(NOISE_GAIN_SAMPLES):
+        x = 1.0 if k == 0 else 0.0
+        y = b0 * x + s1
+        s1, s2 = b1 * x - a1 * y + s2, b2 * x - a2 * y
+        total += y * y
+    return total
+
+
+def open_share(force: list, state: ca.SX, started, noise, spacing, held, h: float
+               ) -> tuple[ca.SX, ca.SX]:
+    """The share of the post low-pass's complement to pass on this step (module docstring),
+    and the next state. ``force``: the two checked components (N); ``noise``: ``F_noise`` (N,
+    r.m.s. per component; 0 = the low-pass as set); ``spacing``: internal steps since the last
+    new sample, which on a new sample (``held`` 0) is the length of the communication step
+    that ends there. At the first sample the band-passes rest at that sample (output 0)."""
+    coeffs = ca.DM(band_coefficients(1.0 / h))
+    power, following = 0.0, []
+    for i, f in enumerate(force):
+        rest = highpass_steady_state(coeffs, f)
+        y, s = biquad_step(coeffs, ca.if_else(started, state[2 * i : 2 * i + 2], rest), f)
+        power = power + y * y
+        following.append(s)
+    average_old = ca.if_else(started, state[4], 0.0)
+    average = average_old + (h / AVERAGING_TIME) * (power - average_old)
+    steps = ca.if_else(ca.logic_and(started, held), state[5], spacing)
+    expected = 2.0 * noise * noise * steps * noise_gain(band_coefficients(1.0 / h))
+    told = noise > 0
+    snr = ca.fmax(average / ca.if_else(told, expected, 1.0) - 1.0, 0.0)
+    share = ca.if_else(told, snr / (snr + HALF_OPEN), 0.0)
+    return share, ca.vertcat(*following, average, steps)

@@ -1,0 +1,232 @@
+"""The post low-pass opened by the bucket force's content above its estimate's noise
+(``models/seat/force_gate.py``, models/README.md §4.6).
+
+The band-pass is held against its analog prototype and scipy's bilinear transform, its noise
+gain against Parseval's integral; the share against a second implementation with scipy's
+``lfilter`` (sample by sample, in the unit's step and through the FMU with a master that holds
+each sample four steps), and against the closed form of a sinusoid in white noise. The design
+that uses it is held against what the soil really did to the seat (``true_ddq1_soil``).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+from scipy import integrate, signal
+
+from harness.designs import DEFAULT_DESIGNS
+from harness.scenario import load_scenario
+from harness.signals import seat_input_columns
+from harness.simulation.direct import run_direct
+from harness.studies.bench import TRACES, Case, safe_case_row
+from models.fmu.registry import unit_model
+from models.machine import load_machine
+from models.sampling import STEP_SIZE
+from models.seat import force_gate
+from tests.helpers.feel_reference import brute_feel
+from tests.helpers.fmu_support import build, open_slave, run_slave, vrs
+
+FS = 1.0 / STEP_SIZE
+SIGMA = 250.0
+ADAPTIVE = {"source_mode": 0, "w_ext": 1.0, "coupled": 1, "F_lag": 0.01,
+            "post_lowpass_hz": 3.0, "F_noise": SIGMA, "cond_pass_hz": 10.0,
+            "cond_stop_hz": 20.0}
+
+
+def _prewarped(hz: float) -> float:
+    return 2.0 * FS * np.tan(np.pi * hz / FS)
+
+
+def _scipy_band() -> tuple[np.ndarray, np.ndarray]:
+    w1, w2 = _prewarped(force_gate.BAND_LOW_HZ), _prewarped(force_gate.BAND_HIGH_HZ)
+    return signal.bilinear([w2 - w1, 0.0], [1.0, w2 - w1, w1 * w2], fs=FS)
+
+
+def reference_share(fx: np.ndarray, fy: np.ndarray, noise: float, steps: np.ndarray
+                    ) -> np.ndarray:
+    """The module's share by scipy: each component band-passed from rest at its first
+    sample, the power's first-order average, its excess over ``2 σ² m G`` (``G`` the sum of
+    the band-pass's squared impulse response, by ``lfilter``) as a Wiener gain."""
+    b, a = _scipy_band()
+    power = sum(signal.lfilter(b, a, f - f[0]) ** 2 for f in (fx, fy))
+    alpha = STEP_SIZE / force_gate.AVERAGING_TIME
+    average = signal.lfilter([alpha], [1.0, alpha - 1.0], power)
+    impulse = signal.lfilter(b, a, np.r_[1.0, np.zeros(4000)])
+    expected = 2.0 * noise ** 2 * steps * float(np.sum(impulse ** 2))
+    snr = np.maximum(average / expected - 1.0, 0.0)
+    return snr / (snr + force_gate.HALF_OPEN)
+
+
+def unit_share(fx: np.ndarray, fy: np.ndarray, noise: float, held=None, spacing=None
+               ) -> np.ndarray:
+    """``open_share`` stepped sample by sample as the unit's step calls it."""
+    f = ca.SX.sym("f", 2)
+    state = ca.SX.sym("s", force_gate.STATE_SIZE)
+    started, held_sym, spacing_sym = ca.SX.sym("started"), ca.SX.sym("h"), ca.SX.sym("m")
+    share, following = force_gate.open_share([f[0], f[1]], state, started > 0.5, noise,
+                                             spacing_sym, held_sym > 0.5, STEP_SIZE)
+    step = ca.Function("gate", [f, state, started, held_sym, spacing_sym], [share, following])
+    held = np.zeros(fx.size) if held is None else held
+    spacing = np.ones(fx.size) if spacing is None else spacing
+    s = np.zeros(force_gate.STATE_SIZE)
+    out = np.empty(fx.size)
+    for k in range(fx.size):
+        value, s = step([fx[k], fy[k]], s, float(k > 0), held[k], spacing[k])
+        out[k] = float(value)
+    return out
+
+
+def test_the_band_pass_is_its_analog_prototype_at_the_warped_frequencies():
+    coeffs = force_gate.band_coefficients(FS)
+    b, a = coeffs[:3], np.r_[1.0, coeffs[3:]]
+    f = np.array([0.5, 2.0, 4.0, 6.3, 10.0, 30.0, 90.0])
+    _, digital = signal.freqz(b, a, worN=f, fs=FS)
+    w1, w2 = _prewarped(force_gate.BAND_LOW_HZ), _prewarped(force_gate.BAND_HIGH_HZ)
+    s = 1j * _prewarped(f)
+    analog = (w2 - w1) * s / (s * s + (w2 - w1) * s + w1 * w2)
+    np.testing.assert_allclose(digital, analog, rtol=1e-10)
+    sb, sa = _scipy_band()
+    np.testing.assert_allclose(b, sb, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(a, sa, rtol=1e-12, atol=1e-15)
+    # half power at the edges, unit gain at their geometric mean (of the warped edges)
+    _, edges = signal.freqz(b, a, worN=[force_gate.BAND_LOW_HZ, force_gate.BAND_HIGH_HZ],
+                            fs=FS)
+    np.testing.assert_allclose(np.abs(edges), np.sqrt(0.5), rtol=1e-10)
+    centre = 2.0 * np.arctan(np.sqrt(w1 * w2) / (2.0 * FS)) * FS / (2.0 * np.pi)
+    _, peak = signal.freqz(b, a, worN=[centre], fs=FS)
+    assert abs(peak[0]) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_the_noise_gain_is_parseval_s_integral_of_the_band_pass():
+    coeffs = force_gate.band_coefficients(FS)
+    omega, response = signal.freqz(coeffs[:3], np.r_[1.0, coeffs[3:]], worN=200001)
+    parseval = integrate.simpson(np.abs(response) ** 2, x=omega) / np.pi
+    assert force_gate.noise_gain(coeffs) == pytest.approx(parseval, rel=1e-8)
+    # and the variance of band-passed white noise, over a long record (1 % at 2e6 samples)
+    rng = np.random.default_rng(3)
+    filtered = signal.lfilter(coeffs[:3], np.r_[1.0, coeffs[3:]], rng.standard_normal(2000000))
+    assert np.var(filtered) == pytest.approx(force_gate.noise_gain(coeffs), rel=0.01)
+
+
+def _noise_and_burst(seed: int, n: int = 4000, amplitude: float = 400.0):
+    """White noise of ``SIGMA`` on both components, and from 8 s to 14 s a 6 Hz sinusoid of
+    ``amplitude`` on the vertical one."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * STEP_SIZE
+    fx = 5000.0 + SIGMA * rng.standard_normal(n)
+    fy = -8000.0 + SIGMA * rng.standard_normal(n)
+    burst = (t >= 8.0) & (t < 14.0)
+    fy = fy + np.where(burst, amplitude * np.sin(2 * np.pi * 6.0 * t), 0.0)
+    return t, fx, fy, burst
+
+
+def test_the_share_is_the_wiener_gain_of_the_band_s_excess_over_the_told_noise():
+    t, fx, fy, burst = _noise_and_burst(seed=1)
+    got = unit_share(fx, fy, SIGMA)
+    np.testing.assert_allclose(got, reference_share(fx, fy, SIGMA, np.ones(t.size)),
+                               rtol=1e-9, atol=1e-12)
+    # noise alone: the average's fluctuation opens it a little, rarely (measured mean 0.046)
+    quiet = (t > 3.0) & (t < 8.0)
+    assert got[quiet].mean() < 0.08
+    # the sinusoid: its power through the band-pass over twice the noise's is the snr
+    coeffs = force_gate.band_coefficients(FS)
+    _, h6 = signal.freqz(coeffs[:3], np.r_[1.0, coeffs[3:]], worN=[6.0], fs=FS)
+    snr = (400.0 ** 2 / 2 * abs(h6[0]) ** 2) / (2 * SIGMA ** 2 * force_gate.noise_gain(coeffs))
+    settled = burst & (t > 9.5)
+    assert got[settled].mean() == pytest.approx(snr / (snr + force_gate.HALF_OPEN), rel=0.1)
+    # told no noise: closed
+    assert np.all(unit_share(fx, fy, 0.0) == 0.0)
+
+
+def test_a_master_s_held_samples_count_as_that_much_more_noise():
+    """A master stepping 20 ms holds each sample four internal steps: in the band that is
+    white noise four times as strong, which the share expects from the communication step's
+    length (the spacing of its new sample)."""
+    t, fx, fy, _ = _noise_and_burst(seed=2)
+    fx_held, fy_held = np.repeat(fx[::4], 4), np.repeat(fy[::4], 4)
+    held = (np.arange(t.size) % 4 != 0).astype(float)
+    spacing = np.where(held > 0, np.arange(t.size) % 4 + 1.0, 4.0)
+    spacing[0] = 1.0
+    steps = np.r_[np.ones(4), np.full(t.size - 4, 4.0)]
+    got = unit_share(fx_held, fy_held, SIGMA, held, spacing)
+    np.testing.assert_allclose(got, reference_share(fx_held, fy_held, SIGMA, steps),
+                               rtol=1e-9, atol=1e-12)
+    quiet = (t > 3.0) & (t < 8.0)
+    assert got[quiet].mean() < 0.08
+    unscaled = reference_share(fx_held, fy_held, SIGMA, np.ones(t.size))
+    # measured 0.006 (the held noise's band power is a little below m times the unheld's);
+    # expecting one step's noise would have opened it to 0.53
+    assert unscaled[quiet].mean() > 0.3
+
+
+@pytest.fixture(scope="module")
+def clay_record() -> np.ndarray:
+    machine = load_machine()
+    run = run_direct(load_scenario("clay_hard_dig"), {"w_ext": 1.0})
+    return run.signals[seat_input_columns(machine.n)].to_numpy()[:3000]
+
+
+@pytest.mark.parametrize("stride", [1, 4])
+def test_the_fmu_opens_as_the_reference_does_on_a_plant_record(clay_record, stride):
+    """clay_hard_dig's sensor record through SalientSeat.fmu (FMI 2.0, fmpy) with the
+    adaptive design, stepped every 5 ms and every 20 ms: ``post_open`` is the scipy
+    reference's share of the forces the FMU was given."""
+    model = unit_model("SalientSeat", load_machine())
+    _, unzipped = build(model)
+    slave = open_slave(unzipped)
+    slave.fmu.setupExperiment(startTime=0.0)
+    slave.fmu.enterInitializationMode()
+    types = {v.name: v.type for v in model.parameters}
+    for (name, value), vr in zip(ADAPTIVE.items(), vrs(model, ADAPTIVE), strict=True):
+        if types[name] == "Real":
+            slave.fmu.setReal([vr], [value])
+        elif types[name] == "Integer":
+            slave.fmu.setInteger([vr], [int(value)])
+        else:
+            slave.fmu.setBoolean([vr], [bool(value)])
+    slave.fmu.exitInitializationMode()
+    out = run_slave(slave, model, clay_record, stride=stride)
+    slave.fmu.terminate()
+    slave.fmu.freeInstance()
+    got = out[:, [v.name for v in model.outputs].index("post_open")]
+    inputs = [v.name for v in model.inputs]
+    fx = np.repeat(clay_record[::stride, inputs.index("F_x")], stride)
+    fy = np.repeat(clay_record[::stride, inputs.index("F_y")], stride)
+    steps = np.r_[np.ones(stride), np.full(fx.size - stride, float(stride))]
+    expected = reference_share(fx, fy, SIGMA, steps)[stride - 1 :: stride]
+    np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12)
+    assert got.max() > 0.9  # the dig opens it
+
+
+def test_without_a_low_pass_to_open_the_noise_changes_nothing(clay_record):
+    model = unit_model("SalientSeat", load_machine())
+    u = clay_record[:1500]
+    without = {k: v for k, v in ADAPTIVE.items() if k not in ("post_lowpass_hz", "F_noise")}
+    plain = model.simulate(u, model.parameter_vector(without))
+    told = model.simulate(u, model.parameter_vector(without | {"F_noise": SIGMA}))
+    names = [v.name for v in model.outputs]
+    keep = [i for i, name in enumerate(names) if name != "post_open"]
+    np.testing.assert_array_equal(told[:, keep], plain[:, keep])
+    assert told[:, names.index("post_open")].max() > 0.9
+
+
+def _feel(scenario: str, design: str) -> float:
+    row = safe_case_row(Case(scenario, design, (), "direct", (10.0, 20.0)), DEFAULT_DESIGNS)
+    assert row["status"] == "ok", row.get("error")
+    traces = row[TRACES]
+    return brute_feel(traces["seat_alpha"].to_numpy(), traces["true_ddq1_soil"].to_numpy(),
+                      traces["t"].to_numpy()).correlation
+
+
+@pytest.mark.parametrize("scenario", ["clay_hard_dig", "fine_grading"])
+def test_the_adaptive_design_keeps_more_of_the_soil_than_either_fixed_one(scenario):
+    """Against what the soil did to the seat, at 10:20 Hz conditioning: clay_hard_dig's dig
+    moves the seat at 4-7 Hz, which the soft design's 4 Hz low-pass takes away (measured
+    0.921, the unfiltered design 0.978); fine grading's force is mostly its estimate's noise
+    there, which the unfiltered design keeps (0.719, the soft one 0.901). The adaptive design
+    is above both in each (0.984, 0.930) and at least 0.9."""
+    adaptive = _feel(scenario, "selective_coupled_adaptive")
+    others = [_feel(scenario, d) for d in ("selective_coupled", "selective_coupled_soft")]
+    assert adaptive >= 0.9
+    assert adaptive > max(others)
