@@ -23,7 +23,7 @@ What is claimed, with the measured figures (models/README.md §4.5):
   the scenario's 250 N force noise the coupled path keeps r = 0.57, with a noise-free force
   estimate 0.994, and no filter after it reaches 0.9 (the best linear one, fitted to the
   truth on other noise seeds, 0.829–0.874);
-- ``selective_coupled_scaled`` (0.40 of the soft design's size) loads less than the study's
+- ``selective_coupled_scaled`` (0.35 of the adaptive design's size) loads less than the study's
   design even where the soil moves the machine most against what that design sees
   (sand_fast_cycle on the 20 t machine, where its scale was chosen), and on paper_cycle;
 - what fine grading asks of the force estimate, on every machine: with its noise at 8 % of the
@@ -140,11 +140,11 @@ def test_no_filter_of_the_force_path_reaches_the_target_in_the_small_machines_fi
 
 
 def test_scaled_coupled_design_keeps_more_feel_than_the_studys_with_less_load():
-    """paper_cycle: ``selective_coupled_scaled`` (0.40 of the soft design) correlates better
-    with the soil's motion than the study's design, carries more of its size, and its command
-    is smaller both ISO-weighted and in the 4–5 Hz band (measured: r 0.959 against 0.413, gain
-    0.35 against 0.29, We r.m.s. 0.72 and 4–5 Hz amplitude 0.48 of the study's design's; the
-    benchmark's mean load 0.31 against 0.52)."""
+    """paper_cycle: ``selective_coupled_scaled`` (0.35 of the adaptive design) correlates
+    better with the soil's motion than the study's design, carries more of its size, and its
+    command is smaller both ISO-weighted and in the 4–5 Hz band (measured: r 0.977 against
+    0.413, gain 0.34 against 0.29, We r.m.s. 0.64 and 4–5 Hz amplitude 0.64 of the study's
+    design's; the benchmark's mean load 0.31 against 0.52)."""
     scenario = str(scenario_path("paper_cycle"))
     scaled = _traces(scenario, "selective_coupled_scaled")
     study = _traces(scenario, "selective_ext")
@@ -165,12 +165,12 @@ def test_scaled_coupled_design_keeps_more_feel_than_the_studys_with_less_load():
 def test_scaled_design_loads_less_than_the_studys_where_the_soil_moves_most(folder):
     """sand_fast_cycle on the 20 t machine, where the soil's own motion carries 1.9 times
     naive's load and the study's design has the least of it (gain 0.17): the scale of
-    ``selective_coupled_scaled`` was chosen here (it binds at 0.43), and its command is still
+    ``selective_coupled_scaled`` was chosen here (it binds at 0.36), and its command is still
     the smaller one by the mean of the benchmark's five load scores and by an ISO-weighted
-    r.m.s. recomputed from the traces (measured: mean load relative to naive 0.76 against
-    0.83, We r.m.s. 0.88 of the study's design's; its 4–5 Hz content alone is twice the
+    r.m.s. recomputed from the traces (measured: mean load relative to naive 0.81 against
+    0.83, We r.m.s. 0.81 of the study's design's; its 4–5 Hz content alone is 2.7 times the
     study's, whose 2.5 Hz mode leaves that band nearly empty here), with twice the study's
-    correlation (0.955 against 0.453) and more of the soil's motion's size (0.29 against
+    correlation (0.980 against 0.453) and more of the soil's motion's size (0.31 against
     0.17)."""
     scenario = _scenario(folder, "sand_fast_cycle", "big20")
     rows = {design: safe_case_row(Case(scenario, design, (), "direct", CONDITIONING),
