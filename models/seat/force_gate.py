@@ -39,7 +39,7 @@ AVERAGING_TIME = 0.5
 #: The signal-to-noise ratio at which the complement passes half.
 HALF_OPEN = 2.0
 #: The noise gain's impulse response is summed over this many samples (its poles' radius is
-#: 0.83 at 200 Hz: the rest is below 1e-300).
+#: 0.91 at 200 Hz: the squares left after them are below 1e-300).
 NOISE_GAIN_SAMPLES = 4000
 #: State: each component's band-pass (2 each), the averaged power, the internal steps per
 #: communication step of the last new sample.
