@@ -99,7 +99,10 @@ def base():
 
 
 ALL_ONES = {f"w_{kind}[{j}]": 1.0 for kind in ("grav", "vel", "acc") for j in range(1, 5)}
-DESIGNS = {"paper": {}, "all_ones": ALL_ONES}
+#: The coupled path with its low-pass opened by the bucket force (models/README.md §4.6);
+#: fuzzed for its safety, not for the filters' recovery time (below).
+ADAPTIVE = {"coupled": 1.0, "F_lag": 0.01, "post_lowpass_hz": 3.0, "F_noise": 250.0}
+DESIGNS = {"paper": {}, "all_ones": ALL_ONES, "adaptive": ADAPTIVE}
 
 
 @pytest.fixture(scope="module")
@@ -441,6 +444,10 @@ SAFETY = st.fixed_dictionaries({
 # found by the search when RECOVERY_TIME was 6 s: every channel stepped for 0.9 s
 @example(spell_list=[("step", [0, 1, 2, 3, 4, 5, 6], 200, 178, -3.0, 0)], design="all_ones",
          safety={"hold_time": 0.0, "fade_time": 1.0, "stale_time": 0.0})
+# noise on the force far beyond its told size opens the adaptive design's low-pass while it
+# lasts
+@example(spell_list=[("noise", [4, 5], 200, 178, 4.0, 7)], design="adaptive",
+         safety={"hold_time": 0.2, "fade_time": 1.0, "stale_time": 0.5})
 def test_bad_inputs_never_reach_the_outputs_and_the_filter_recovers(
         seat, unzipped, base, clean_runs, spell_list, design, safety):
     """The clean reference does not depend on ``safety``: the base record never repeats a row
@@ -462,6 +469,13 @@ def test_bad_inputs_never_reach_the_outputs_and_the_filter_recovers(
     back = changed[-1] + 1
     assert not (status[back:] & INPUT_BITS).any()
     assert not (status[back + round(parameters["fade_time"] / H) + 2:] & STATUS_FADING).any()
+    if design == "adaptive":
+        # the coupled path remembers a force spell as the machine would: through its hand-over
+        # beyond the small-motion range and its rocking mode (damping ratio 0.1 at 1.7 Hz, a
+        # decay time of about 1 s), which outlast the record's recovery window (measured: a
+        # 0.35 s step of 3 scales on F_y leaves 1.0e-3 rad/s 9 s later, the unfiltered
+        # coupled design 0.96e-3). Its safety, above, is what this design is fuzzed for.
+        return
     settled = back + round(RECOVERY_TIME / H)
     assert settled < N
     clean = clean_runs[design]
