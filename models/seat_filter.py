@@ -755,8 +755,9 @@ def selection(alpha_sel, alpha_imu, checks: Safety, S: VectorView, C: VectorView
     post = ca.if_else(started, S["post"], rest)
     stopped, bandstop_next = biquad_step(C["bandstop"], post[0:2], selected)
     low, lowpass_next = biquad_step(C["post"], post[2:4], stopped)
-    share, gate_next = force_gate.open_share([checks.clean[n], checks.clean[n + 1]], S["gate"],
-                                             started, P["F_noise"], checks.spacing,
+    share, gate_next = force_gate.open_share([checks.clean[n], checks.clean[n + 1]],
+                                             checks.all_good, S["gate"], started, P["F_noise"],
+                                             P["F_noise_measured"] > 0.5, checks.spacing,
                                              checks.held, h)
     return Selected(low + share * (stopped - low), share,
                     {"post": ca.vertcat(bandstop_next, lowpass_next), "gate": gate_next})

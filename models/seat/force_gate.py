@@ -14,6 +14,12 @@ takes that away. What tells the two apart is the force itself: its content over
   noise gain (the sum of its impulse response's squares). A master whose communication step
   spans ``m`` internal steps holds each sample ``m`` times: its noise in the band is then about
   ``m`` times larger, and ``m`` scales what is expected.
+- With ``F_noise_measured`` the unit measures ``σ²`` itself, per component, as it measures the
+  IMU's (:func:`models.seat.imu_noise.updated_variance`: the second difference of three
+  consecutive new good samples, over 10 s, a spike limited to five of its standard
+  deviations, the hold's ``m`` included); the soil's own force leaves a few hundredths of the
+  shipped estimate's noise there. Until :data:`MEASURE_WARMUP` such samples are in it expects
+  the told ``F_noise`` (none told: the low-pass as set).
 - The signal-to-noise ratio is the average's excess over that, ``snr = max(P/(2 m σ² G) − 1,
   0)``, and the low-pass's complement passes with the share ``snr/(snr + HALF_OPEN)``: a
   Wiener gain that opens half where the force's content in the band is ``HALF_OPEN`` times its
@@ -30,6 +36,7 @@ import casadi as ca
 import numpy as np
 
 from models.conditioning.online import bilinear_second_order, biquad_step, highpass_steady_state
+from models.seat import imu_noise
 
 #: The band (Hz) where the force estimate's noise rings the attachment's modes.
 BAND_LOW_HZ = 4.0
@@ -41,9 +48,12 @@ HALF_OPEN = 2.0
 #: The noise gain's impulse response is summed over this many samples (its poles' radius is
 #: 0.91 at 200 Hz: the squares left after them are below 1e-300).
 NOISE_GAIN_SAMPLES = 4000
+#: New good samples in a row (1 s) before the measured noise replaces the told one.
+MEASURE_WARMUP = 200
 #: State: each component's band-pass (2 each), the averaged power, the internal steps per
-#: communication step of the last new sample.
-STATE_SIZE = 6
+#: communication step of the last new sample; for the measured noise each component's last two
+#: new samples (2 each) and variance, their count, and the good new samples in a row (up to 2).
+STATE_SIZE = 14
 
 
 def band_coefficients(fs: float) -> np.ndarray:
@@ -69,14 +79,16 @@ def noise_gain(coeffs: np.ndarray) -> float:
     return total
 
 
-def open_share(force: list, state: ca.SX, started, noise, spacing, held, h: float
-               ) -> tuple[ca.SX, ca.SX]:
+def open_share(force: list, good, state: ca.SX, started, told, measured, spacing, held,
+               h: float) -> tuple[ca.SX, ca.SX]:
     """The share of the post low-pass's complement to pass on this step (module docstring),
-    and the next state. ``force``: the two checked components (N); ``noise``: ``F_noise`` (N,
-    r.m.s. per component; 0 = the low-pass as set); ``spacing``: internal steps since the last
-    new sample, which on a new sample (``held`` 0) is the length of the communication step
-    that ends there. At the first sample the band-passes rest at that sample (output 0)."""
+    and the next state. ``force``: the two checked components (N), ``good``: this sample's
+    inputs are all good; ``told``: ``F_noise`` (N, r.m.s. per component; 0 = none told);
+    ``measured``: ``F_noise_measured``; ``spacing``: internal steps since the last new sample,
+    which on a new sample (``held`` 0) is the length of the communication step that ends
+    there. At the first sample the band-passes rest at that sample (output 0)."""
     coeffs = ca.DM(band_coefficients(1.0 / h))
+    gain = noise_gain(band_coefficients(1.0 / h))
     power, following = 0.0, []
     for i, f in enumerate(force):
         rest = highpass_steady_state(coeffs, f)
@@ -86,8 +98,27 @@ def open_share(force: list, state: ca.SX, started, noise, spacing, held, h: floa
     average_old = ca.if_else(started, state[4], 0.0)
     average = average_old + (h / AVERAGING_TIME) * (power - average_old)
     steps = ca.if_else(ca.logic_and(started, held), state[5], spacing)
-    expected = 2.0 * noise * noise * steps * noise_gain(band_coefficients(1.0 / h))
-    told = noise > 0
-    snr = ca.fmax(average / ca.if_else(told, expected, 1.0) - 1.0, 0.0)
-    share = ca.if_else(told, snr / (snr + HALF_OPEN), 0.0)
-    return share, ca.vertcat(*following, average, steps)
+
+    fresh = ca.logic_not(held)
+    run = ca.if_else(started, state[13], 0.0)
+    usable = ca.logic_and(ca.logic_and(started, fresh), ca.logic_and(good, run >= 2))
+    count = ca.if_else(started, state[12], 0.0)
+    variances, kept_next, counted = [], [], count
+    for i, f in enumerate(force):
+        kept = ca.if_else(started, state[6 + 2 * i : 8 + 2 * i], ca.vertcat(f, f))
+        variance = ca.if_else(started, state[10 + i], 0.0)
+        second = f - 2.0 * kept[0] + kept[1]
+        variance, counted = imu_noise.updated_variance(variance, count, second, usable, spacing,
+                                                       h)
+        variances.append(variance)
+        kept_next.append(ca.if_else(ca.logic_and(fresh, good), ca.vertcat(f, kept[0]), kept))
+    run_next = ca.if_else(held, run, ca.if_else(good, ca.fmin(run + 1.0, 2.0), 0.0))
+    ready = ca.logic_and(measured, counted >= MEASURE_WARMUP)
+
+    expected = ca.if_else(ready, (variances[0] + variances[1]) * gain,
+                          2.0 * told * told * steps * gain)
+    on = ca.logic_or(ready, told > 0)
+    snr = ca.fmax(average / ca.fmax(expected, 1e-300) - 1.0, 0.0)
+    share = ca.if_else(on, snr / (snr + HALF_OPEN), 0.0)
+    return share, ca.vertcat(*following, average, steps, *kept_next, *variances, counted,
+                             run_next)

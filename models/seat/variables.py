@@ -126,6 +126,9 @@ def design_parameters(machine: Machine) -> tuple[Variable, ...]:
              " post low-pass (post_lowpass_hz) as far as the force's 4-10 Hz content stands above"
              " this noise: its complement passes with the share snr/(snr + 2), output post_open;"
              " 0 = the low-pass as set", 0.0, "N", lo=0, hi=1e6),
+        _par("F_noise_measured", "1 = the bucket-force estimate's noise is measured while the"
+             " unit runs (second differences of new samples, as the IMU's), F_noise only until"
+             " 1 s of good samples are in", 0, type_="Boolean"),
         *coupled_model.coupled_parameters(machine),
         *identification.identification_parameters(machine),
         _par("seat_scale", "scale of the seat command's acceleration (motion cueing's scale"

@@ -101,7 +101,8 @@ def base():
 ALL_ONES = {f"w_{kind}[{j}]": 1.0 for kind in ("grav", "vel", "acc") for j in range(1, 5)}
 #: The coupled path with its low-pass opened by the bucket force (models/README.md §4.6);
 #: fuzzed for its safety, not for the filters' recovery time (below).
-ADAPTIVE = {"coupled": 1.0, "F_lag": 0.01, "post_lowpass_hz": 3.0, "F_noise": 250.0}
+ADAPTIVE = {"coupled": 1.0, "F_lag": 0.01, "post_lowpass_hz": 3.0, "F_noise": 250.0,
+            "F_noise_measured": 1.0}
 DESIGNS = {"paper": {}, "all_ones": ALL_ONES, "adaptive": ADAPTIVE}
 
 

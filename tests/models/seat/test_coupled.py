@@ -318,7 +318,7 @@ def test_shipped_coupled_designs_are_the_bucket_force_through_the_machine():
         assert weights == {"w_ext": 1.0}
     assert designs["selective_coupled_ground"].parameters["base_identify"] == 1
     assert designs["selective_coupled_soft"].parameters["post_lowpass_hz"] == 4.0
-    assert designs["selective_coupled_adaptive"].parameters["F_noise"] > 0
+    assert designs["selective_coupled_adaptive"].parameters["F_noise_measured"] == 1
 
 
 def test_identification_learns_again_a_settling_time_after_the_spring_and_after_bad_input():

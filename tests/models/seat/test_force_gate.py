@@ -58,14 +58,15 @@ def reference_share(fx: np.ndarray, fy: np.ndarray, noise: float, steps: np.ndar
     return snr / (snr + force_gate.HALF_OPEN)
 
 
-def unit_share(fx: np.ndarray, fy: np.ndarray, noise: float, held=None, spacing=None
-               ) -> np.ndarray:
-    """``open_share`` stepped sample by sample as the unit's step calls it."""
+def unit_share(fx: np.ndarray, fy: np.ndarray, noise: float, held=None, spacing=None,
+               measured: bool = False) -> np.ndarray:
+    """``open_share`` stepped sample by sample as the unit's step calls it (every input
+    good)."""
     f = ca.SX.sym("f", 2)
     state = ca.SX.sym("s", force_gate.STATE_SIZE)
     started, held_sym, spacing_sym = ca.SX.sym("started"), ca.SX.sym("h"), ca.SX.sym("m")
-    share, following = force_gate.open_share([f[0], f[1]], state, started > 0.5, noise,
-                                             spacing_sym, held_sym > 0.5, STEP_SIZE)
+    share, following = force_gate.open_share([f[0], f[1]], True, state, started > 0.5, noise,
+                                             measured, spacing_sym, held_sym > 0.5, STEP_SIZE)
     step = ca.Function("gate", [f, state, started, held_sym, spacing_sym], [share, following])
     held = np.zeros(fx.size) if held is None else held
     spacing = np.ones(fx.size) if spacing is None else spacing
@@ -160,6 +161,45 @@ def test_a_master_s_held_samples_count_as_that_much_more_noise():
     assert unscaled[quiet].mean() > 0.3
 
 
+@pytest.mark.parametrize("told", [0.0, 0.5 * SIGMA, 2.0 * SIGMA])
+def test_the_measured_noise_stands_for_the_told_one(told):
+    """With ``F_noise_measured`` the share expects the noise the unit measures on the force's
+    second differences: whatever is told (nothing, half, twice), after the 1 s warm-up it is
+    the share of the right noise to within the measurement's spread (the running variance over
+    10 s: a few per cent of the power), on noise alone and on the burst's closed form."""
+    t, fx, fy, burst = _noise_and_burst(seed=4)
+    got = unit_share(fx, fy, told, measured=True)
+    right = reference_share(fx, fy, SIGMA, np.ones(t.size))
+    warm = t > 2.0
+    np.testing.assert_allclose(got[warm], right[warm], atol=0.08)
+    quiet = (t > 3.0) & (t < 8.0)
+    assert got[quiet].mean() < 0.08
+    settled = burst & (t > 9.5)
+    assert got[settled].mean() == pytest.approx(right[settled].mean(), abs=0.02)
+    if told:  # as told, without measuring: half opens it on the noise, twice keeps it shut
+        plain = unit_share(fx, fy, told)
+        assert (plain[quiet].mean() > 0.5) == (told < SIGMA)
+        assert (plain[settled].mean() < 0.6) == (told > SIGMA)
+
+
+def test_the_measured_noise_counts_a_master_s_held_samples():
+    """Held four steps, the measured variance is the one of white noise per internal step with
+    the held record's power (``m σ²``, as the IMU's): the share is the one told the right noise
+    and the step's length, and stays shut on the noise."""
+    t, fx, fy, _ = _noise_and_burst(seed=5)
+    fx_held, fy_held = np.repeat(fx[::4], 4), np.repeat(fy[::4], 4)
+    held = (np.arange(t.size) % 4 != 0).astype(float)
+    spacing = np.where(held > 0, np.arange(t.size) % 4 + 1.0, 4.0)
+    spacing[0] = 1.0
+    got = unit_share(fx_held, fy_held, 0.0, held, spacing, measured=True)
+    steps = np.r_[np.ones(4), np.full(t.size - 4, 4.0)]
+    right = reference_share(fx_held, fy_held, SIGMA, steps)
+    warm = t > 2.0
+    np.testing.assert_allclose(got[warm], right[warm], atol=0.08)
+    quiet = (t > 3.0) & (t < 8.0)
+    assert got[quiet].mean() < 0.08
+
+
 @pytest.fixture(scope="module")
 def clay_record() -> np.ndarray:
     machine = load_machine()
@@ -225,7 +265,7 @@ def test_the_adaptive_design_keeps_more_of_the_soil_than_either_fixed_one(scenar
     moves the seat at 4-7 Hz, which the soft design's 4 Hz low-pass takes away (measured
     0.921, the unfiltered design 0.978); fine grading's force is mostly its estimate's noise
     there, which the unfiltered design keeps (0.719, the soft one 0.901). The adaptive design
-    is above both in each (0.984, 0.930) and at least 0.9."""
+    is above both in each (0.984, 0.931) and at least 0.9."""
     adaptive = _feel(scenario, "selective_coupled_adaptive")
     others = [_feel(scenario, d) for d in ("selective_coupled", "selective_coupled_soft")]
     assert adaptive >= 0.9
