@@ -17,9 +17,10 @@ takes that away. What tells the two apart is the force itself: its content over
 - With ``F_noise_measured`` the unit measures ``σ²`` itself, per component, as it measures the
   IMU's (:func:`models.seat.imu_noise.updated_variance`: the second difference of three
   consecutive new good samples, over 10 s, a spike limited to five of its standard
-  deviations, the hold's ``m`` included); the soil's own force leaves a few hundredths of the
-  shipped estimate's noise there. Until :data:`MEASURE_WARMUP` such samples are in it expects
-  the told ``F_noise`` (none told: the low-pass as set).
+  deviations, the hold's ``m`` included); the soil's own force adds little there (a 10 s
+  window of the shipped scenarios' forces reads 230–310 N for the plant's 250 N). Until
+  :data:`MEASURE_WARMUP` such samples are in it expects the told ``F_noise`` (none told: the
+  low-pass as set).
 - The signal-to-noise ratio is the average's excess over that, ``snr = max(P/(2 m σ² G) − 1,
   0)``, and the low-pass's complement passes with the share ``snr/(snr + HALF_OPEN)``: a
   Wiener gain that opens half where the force's content in the band is ``HALF_OPEN`` times its
@@ -48,7 +49,8 @@ HALF_OPEN = 2.0
 #: The noise gain's impulse response is summed over this many samples (its poles' radius is
 #: 0.91 at 200 Hz: the squares left after them are below 1e-300).
 NOISE_GAIN_SAMPLES = 4000
-#: New good samples in a row (1 s) before the measured noise replaces the told one.
+#: Samples the measured noise has counted (1 s of new samples every 5 ms) before it replaces
+#: the told one.
 MEASURE_WARMUP = 200
 #: State: each component's band-pass (2 each), the averaged power, the internal steps per
 #: communication step of the last new sample; for the measured noise each component's last two
