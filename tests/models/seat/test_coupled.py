@@ -311,12 +311,13 @@ def test_shipped_coupled_designs_are_the_bucket_force_through_the_machine():
 
     designs = load_designs(unit_model("SalientSeat", load_machine()))
     for name in ("selective_coupled", "selective_coupled_soft", "selective_coupled_adaptive",
-                 "selective_coupled_ground"):
+                 "selective_coupled_ground", "selective_coupled_adaptive_ground"):
         settings = designs[name].parameters
         weights = {k: v for k, v in settings.items() if k.startswith("w_")}
         assert settings["coupled"] == 1 and settings["source_mode"] == 0
         assert weights == {"w_ext": 1.0}
     assert designs["selective_coupled_ground"].parameters["base_identify"] == 1
+    assert designs["selective_coupled_adaptive_ground"].parameters["base_identify"] == 1
     assert designs["selective_coupled_soft"].parameters["post_lowpass_hz"] == 4.0
     assert designs["selective_coupled_adaptive"].parameters["F_noise_measured"] == 1
 
