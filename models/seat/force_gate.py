@@ -89,8 +89,8 @@ def open_share(force: list, good, state: ca.SX, started, told, measured, spacing
     ``measured``: ``F_noise_measured``; ``spacing``: internal steps since the last new sample,
     which on a new sample (``held`` 0) is the length of the communication step that ends
     there. At the first sample the band-passes rest at that sample (output 0)."""
-    coeffs = ca.DM(band_coefficients(1.0 / h))
-    gain = noise_gain(band_coefficients(1.0 / h))
+    band = band_coefficients(1.0 / h)
+    coeffs, gain = ca.DM(band), noise_gain(band)
     power, following = 0.0, []
     for i, f in enumerate(force):
         rest = highpass_steady_state(coeffs, f)
@@ -109,7 +109,7 @@ def open_share(force: list, good, state: ca.SX, started, told, measured, spacing
     for i, f in enumerate(force):
         kept = ca.if_else(started, state[6 + 2 * i : 8 + 2 * i], ca.vertcat(f, f))
         variance = ca.if_else(started, state[10 + i], 0.0)
-        second = f - 2.0 * kept[0] + kept[1]
+        second = imu_noise.second_difference(f, kept)
         variance, counted = imu_noise.updated_variance(variance, count, second, usable, spacing,
                                                        h)
         variances.append(variance)

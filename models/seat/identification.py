@@ -407,7 +407,7 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
     noise_spread = variance * K["noise_spread_gain"]
     reading_variance, reading_count = imu_noise.updated_variance(
         S["reading_noise"][0], S["reading_noise"][1],
-        _second_difference(base.raw_reading, S["readings"]), three_usable, spacing, h)
+        imu_noise.second_difference(base.raw_reading, S["readings"]), three_usable, spacing, h)
     reading_spread = reading_variance * K["reading_spread_gain"]
 
     equation = pendulum_form.pendulum_equation(S["pendulum"], base.pendulum, started,
@@ -468,11 +468,6 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
                          pendulum_moments, reading_variance, reading_count,
                          _kept_samples(S["readings"], base.raw_reading, base)),
     )
-
-
-def _second_difference(sample, kept: ca.SX):
-    """``sample`` less twice the newer kept sample plus the older (:func:`_kept_samples`)."""
-    return sample - 2.0 * kept[0] + kept[1]
 
 
 def _kept_samples(kept: ca.SX, sample, base: BaseMeasurement) -> ca.SX:
@@ -538,7 +533,7 @@ def rate_glitch(rate, state: ca.SX, spacing):
     allows (:func:`models.seat.imu_noise.is_glitch`): an implausible sample, which the input
     checks then hold. ``spacing``: internal steps per new sample."""
     S = state_layout().view(state)
-    second = _second_difference(rate, S["rates"])
+    second = imu_noise.second_difference(rate, S["rates"])
     return imu_noise.is_glitch(second, S["noise"][0], S["noise"][1], spacing), second
 
 

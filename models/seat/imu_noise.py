@@ -132,6 +132,11 @@ def is_glitch(second, variance, count, spacing):
     return ca.logic_and(count >= SPIKE_WARMUP, second**2 > limit)
 
 
+def second_difference(sample, kept: ca.SX):
+    """``sample`` less twice the newer of the two ``kept`` new samples plus the older."""
+    return sample - 2.0 * kept[0] + kept[1]
+
+
 def updated_variance(variance, count, second, usable, spacing, h: float):
     """The measured noise variance and its sample count after this sample: the second difference
     ``second`` of the raw rate over this and the two new samples before joins the running

@@ -104,6 +104,9 @@ ALL_ONES = {f"w_{kind}[{j}]": 1.0 for kind in ("grav", "vel", "acc") for j in ra
 ADAPTIVE = {"coupled": 1.0, "F_lag": 0.01, "post_lowpass_hz": 3.0, "F_noise": 250.0,
             "F_noise_measured": 1.0}
 DESIGNS = {"paper": {}, "all_ones": ALL_ONES, "adaptive": ADAPTIVE}
+#: The designs held to the filters' recovery time after a bad spell (the adaptive one is not:
+#: its coupled path remembers a force spell as the machine would, see the test).
+RECOVERING = {"paper", "all_ones"}
 
 
 @pytest.fixture(scope="module")
@@ -470,7 +473,7 @@ def test_bad_inputs_never_reach_the_outputs_and_the_filter_recovers(
     back = changed[-1] + 1
     assert not (status[back:] & INPUT_BITS).any()
     assert not (status[back + round(parameters["fade_time"] / H) + 2:] & STATUS_FADING).any()
-    if design == "adaptive":
+    if design not in RECOVERING:
         # the coupled path remembers a force spell as the machine would: through its hand-over
         # beyond the small-motion range and its rocking mode (damping ratio 0.1 at 1.7 Hz, a
         # decay time of about 1 s), which outlast the record's recovery window (measured: a

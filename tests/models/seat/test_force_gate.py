@@ -25,7 +25,8 @@ from models.machine import load_machine
 from models.sampling import STEP_SIZE
 from models.seat import force_gate
 from tests.helpers.feel_reference import brute_feel
-from tests.helpers.fmu_support import build, open_slave, run_slave, vrs
+from tests.helpers.fmu_master import Master
+from tests.helpers.fmu_support import build, run_slave
 
 FS = 1.0 / STEP_SIZE
 SIGMA = 250.0
@@ -213,22 +214,10 @@ def test_the_fmu_opens_as_the_reference_does_on_a_plant_record(clay_record, stri
     adaptive design, stepped every 5 ms and every 20 ms: ``post_open`` is the scipy
     reference's share of the forces the FMU was given."""
     model = unit_model("SalientSeat", load_machine())
-    _, unzipped = build(model)
-    slave = open_slave(unzipped)
-    slave.fmu.setupExperiment(startTime=0.0)
-    slave.fmu.enterInitializationMode()
-    types = {v.name: v.type for v in model.parameters}
-    for (name, value), vr in zip(ADAPTIVE.items(), vrs(model, ADAPTIVE), strict=True):
-        if types[name] == "Real":
-            slave.fmu.setReal([vr], [value])
-        elif types[name] == "Integer":
-            slave.fmu.setInteger([vr], [int(value)])
-        else:
-            slave.fmu.setBoolean([vr], [bool(value)])
-    slave.fmu.exitInitializationMode()
-    out = run_slave(slave, model, clay_record, stride=stride)
-    slave.fmu.terminate()
-    slave.fmu.freeInstance()
+    master = Master(model, build(model)[1], 2)
+    master.initialize(parameters=ADAPTIVE)
+    out = run_slave(master.slave, model, clay_record, stride=stride)
+    master.close()
     got = out[:, [v.name for v in model.outputs].index("post_open")]
     inputs = [v.name for v in model.inputs]
     fx = np.repeat(clay_record[::stride, inputs.index("F_x")], stride)
