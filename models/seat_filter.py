@@ -15,10 +15,12 @@ step runs, in order, one function per stage:
    and ramps back at the same rate when good input returns.
 2. :func:`signal_path`: the inputs are brought to the bucket-force estimate's instant
    (``F_lag``, :func:`aligned_inputs`: on the seat command's path the force's lag undone and
-   every input delayed by an all-pass of the same delay; on the identification's the joint
-   angles and the IMU rate through the same lag); the study's Butterworth
-   low-pass (``buttord`` from ``cond_pass_hz``/``cond_stop_hz``, 3 dB / 25 dB) runs forward only
-   on q, F and omega_seat; the nine-point stencil runs with a 4-sample delay per
+   every input delayed by an all-pass of the same delay, and each force component through
+   its own optional low-pass, ``F_lowpass_x_hz``, ``F_lowpass_y_hz``, opened as far as that
+   component's 4–10 Hz content stands above its noise, :mod:`models.seat.force_gate`; on the
+   identification's the joint angles and the IMU rate through the same lag); the study's
+   Butterworth low-pass (``buttord`` from ``cond_pass_hz``/``cond_stop_hz``, 3 dB / 25 dB)
+   runs forward only on q, F and omega_seat; the nine-point stencil runs with a 4-sample delay per
    differentiation; every signal is delayed to the time base of ``ddq`` (8 samples behind the
    low-passed signals). Total latency at low frequency: ``F_lag`` + the low-pass's DC group
    delay + 8 samples (output ``latency``). Then :func:`base_motion`: joint 1's rate and
@@ -42,8 +44,9 @@ step runs, in order, one function per stage:
 5. :func:`selection`: ``source_mode`` 0 uses ``alpha_sel``; 1 uses the IMU path ``alpha_imu``
    (derivative of the conditioned IMU pitch rate). Either then passes the optional 4–5 Hz
    band-stop (``bandstop``) and the optional 2nd-order low-pass (``post_lowpass_hz`` > 0),
-   which with ``F_noise`` > 0 opens as far as the bucket force's 4–10 Hz content stands above
-   that noise (:mod:`models.seat.force_gate`, output ``post_open``).
+   which with ``F_noise`` > 0 (or ``F_noise_measured``) opens as far as the bucket force's
+   4–10 Hz content stands above that noise (:mod:`models.seat.force_gate`, output
+   ``post_open``; the gate itself runs before stage 2, on the checked force).
 6. :func:`seat_command`: acceleration limited to ``alpha_max``, integrated with washout
    high-pass (``washout_hz``) to ``seat_omega`` (limited to ``omega_max``) and ``seat_theta``
    (limited to ``theta_max``).
@@ -171,6 +174,7 @@ def state_layout(n: int) -> VectorLayout:
     layout.add("lag", (n + 1) * 2)
     layout.add("seat_lag", (n + 1) * 2)
     layout.add("restore", 2 * 2)
+    layout.add("F_lowpass", 2 * 2)
     layout.add("signals", signal_path_layout(n).size)
     layout.add("ground_signals", signal_path_layout(n).size)
     layout.add("seat_sel", 3)
@@ -209,6 +213,8 @@ def constants_layout() -> VectorLayout:
     layout.add("lag", BIQUAD)
     layout.add("seat_lag", BIQUAD)
     layout.add("restore", BIQUAD)
+    layout.add("F_lowpass_x", BIQUAD)
+    layout.add("F_lowpass_y", BIQUAD)
     layout.add("identify", identification.CONSTANTS_SIZE)
     layout.add("order")
     layout.add("latency")
@@ -218,13 +224,12 @@ def constants_layout() -> VectorLayout:
     return layout
 
 
-def _sections_stable(lowpass: ca.SX, ground_lowpass: ca.SX, bandstop: ca.SX,
-                     post: ca.SX) -> ca.SX:
-    """1 when every biquad of the chains has its poles inside the unit circle (the stability
-    triangle of its denominator ``1 + a1 z⁻¹ + a2 z⁻²``)."""
+def _sections_stable(lowpass: ca.SX, ground_lowpass: ca.SX, *single: ca.SX) -> ca.SX:
+    """1 when every biquad of the chains and the ``single`` sections has its poles inside the
+    unit circle (the stability triangle of its denominator ``1 + a1 z⁻¹ + a2 z⁻²``)."""
     sections = [chain[i * BIQUAD : (i + 1) * BIQUAD] for chain in (lowpass, ground_lowpass)
                 for i in range(LOWPASS_SECTIONS)]
-    sections += [bandstop, post]
+    sections += list(single)
     return _all([ca.logic_and(ca.fabs(a[4]) < 1.0, ca.fabs(a[3]) < 1.0 + a[4])
                  for a in sections])
 
@@ -283,6 +288,8 @@ def _init_function(params: tuple[Variable, ...], n: int, layout: VectorLayout) -
     identify = P["base_identify"] > 0.5
     bandstop = bandstop2(P["bandstop_low_hz"], P["bandstop_high_hz"], fs, P["bandstop"])
     post = butterworth_lowpass2(P["post_lowpass_hz"], fs)
+    force_x = butterworth_lowpass2(P["F_lowpass_x_hz"], fs)
+    force_y = butterworth_lowpass2(P["F_lowpass_y_hz"], fs)
     c = constants_layout().assemble({
         "lowpass": seat.sections,
         "ground_lowpass": under.sections,
@@ -292,13 +299,16 @@ def _init_function(params: tuple[Variable, ...], n: int, layout: VectorLayout) -
         "seat_lag": ca.if_else(restore, first_order_allpass(f_lag, fs), lag),
         "restore": ca.if_else(restore, lag_undone_allpass(f_lag, F_LAG_LEAD_MAX, fs),
                               ca.DM(IDENTITY)),
+        "F_lowpass_x": force_x,
+        "F_lowpass_y": force_y,
         "identify": identification.constants(P, under.latency, STEP_SIZE, under.order,
                                              under.corner, f_lag),
         "order": seat.order,
         "latency": seat.latency,
         "handover_delay": handover_delay(seat.latency - under.latency, STEP_SIZE),
         "adjusted": ca.logic_or(seat.adjusted, ca.logic_and(identify, under.adjusted)),
-        "stable": _sections_stable(seat.sections, under.sections, bandstop, post),
+        "stable": _sections_stable(seat.sections, under.sections, bandstop, post, force_x,
+                                   force_y),
     })
     q_mid = 0.5 * (P.vector(joint_names("q_min", n)) + P.vector(joint_names("q_max", n)))
     x0 = layout.assemble({"good": ca.vertcat(q_mid, ca.SX.zeros(3)), "gain": 1.0,
@@ -454,20 +464,31 @@ def _filtered(signals: list, channels: list[int], coeffs: ca.SX, stored: ca.SX, 
     return out, ca.vertcat(*following)
 
 
-def aligned_inputs(clean: ca.SX, S: VectorView, C: VectorView, started, n: int):
+def aligned_inputs(clean: ca.SX, shares: tuple, S: VectorView, C: VectorView, started,
+                   n: int):
     """Stage 2a: the inputs brought to the bucket force's instant (``F_lag``, models/README.md
     §4.2), once per signal path; returns ``(seat, ground, state)``.
 
     The identification's path puts the joint angles and the IMU rate through the force's
     first-order lag (state ``lag``). The seat command's path does the same without
     ``F_lag_restore``; with it, they pass the all-pass of the same delay (``seat_lag``) and the
-    force passes the lag undone, then that all-pass (``restore``)."""
+    force passes the lag undone, then that all-pass (``restore``). On the seat command's path
+    each force component then passes its own low-pass (``F_lowpass_x_hz``, ``F_lowpass_y_hz``),
+    its complement with the component's share ``shares`` (models/README.md §4.6)."""
     joints = [*range(n), n + 2]
     signals = [clean[i] for i in range(n + 3)]
     ground, lag_next = _filtered(signals, joints, C["lag"], S["lag"], started)
     seat, seat_lag_next = _filtered(signals, joints, C["seat_lag"], S["seat_lag"], started)
     seat, restore_next = _filtered(seat, [n, n + 1], C["restore"], S["restore"], started)
-    return seat, ground, {"lag": lag_next, "seat_lag": seat_lag_next, "restore": restore_next}
+    opened = []
+    for i, (name, share) in enumerate(zip(("F_lowpass_x", "F_lowpass_y"), shares, strict=True)):
+        force = seat[n + i]
+        low, s = biquad_step_from(C[name], S["F_lowpass"][2 * i : 2 * i + 2], force, started,
+                                  biquad_steady_state)
+        seat[n + i] = low + share * (force - low)
+        opened.append(s)
+    return seat, ground, {"lag": lag_next, "seat_lag": seat_lag_next, "restore": restore_next,
+                          "F_lowpass": ca.vertcat(*opened)}
 
 
 def conditioning(aligned: list, clean: ca.SX, S: VectorView, sections: ca.SX, started, n: int,
@@ -741,26 +762,22 @@ class Selected:
     open: ca.SX
     """The share of the low-pass's complement passed (:mod:`models.seat.force_gate`)."""
     state: dict
-    """Next values of ``post`` and ``gate``."""
+    """Next value of ``post``."""
 
 
-def selection(alpha_sel, alpha_imu, checks: Safety, S: VectorView, C: VectorView,
-              P: VectorView, started, n: int, h: float) -> Selected:
-    """Stage 5: model or IMU source, then the optional band-stop and low-pass, the low-pass
-    opened as far as the bucket force's content stands above ``F_noise``
-    (:mod:`models.seat.force_gate`)."""
+def selection(alpha_sel, alpha_imu, share, S: VectorView, C: VectorView, P: VectorView,
+              started) -> Selected:
+    """Stage 5: model or IMU source, then the optional band-stop and low-pass, the low-pass's
+    complement passed with ``share``: as far as the bucket force's content stands above its
+    noise (:mod:`models.seat.force_gate`)."""
     selected = ca.if_else(P["source_mode"] > 0.5, alpha_imu, alpha_sel)
     rest = ca.vertcat(biquad_steady_state(C["bandstop"], 0.0),
                       biquad_steady_state(C["post"], 0.0))
     post = ca.if_else(started, S["post"], rest)
     stopped, bandstop_next = biquad_step(C["bandstop"], post[0:2], selected)
     low, lowpass_next = biquad_step(C["post"], post[2:4], stopped)
-    share, gate_next = force_gate.open_share([checks.clean[n], checks.clean[n + 1]],
-                                             checks.all_good, S["gate"], started, P["F_noise"],
-                                             P["F_noise_measured"] > 0.5, checks.spacing,
-                                             checks.held, h)
     return Selected(low + share * (stopped - low), share,
-                    {"post": ca.vertcat(bandstop_next, lowpass_next), "gate": gate_next})
+                    {"post": ca.vertcat(bandstop_next, lowpass_next)})
 
 
 # ---------------------------------------------------------------- 6. seat command
@@ -855,7 +872,11 @@ def _step_function(
 
     checks = safety(u, S, P, n, h)
     started = S["started"] > 0.5
-    aligned, ground_aligned, aligned_state = aligned_inputs(checks.clean, S, C, started, n)
+    gate = force_gate.open_shares([checks.clean[n], checks.clean[n + 1]], checks.all_good,
+                                  S["gate"], started, P["F_noise"],
+                                  P["F_noise_measured"] > 0.5, checks.spacing, checks.held, h)
+    aligned, ground_aligned, aligned_state = aligned_inputs(checks.clean, gate.components, S, C,
+                                                            started, n)
     signals = signal_path(aligned, checks.clean, S, "signals", C["lowpass"], P, started, n, h)
     model = decomposition(signals, P, n)
     # the ground's identification on its own signal path: its band needs the base's rocking,
@@ -865,7 +886,7 @@ def _step_function(
     under = ground(checks, ground_signals, decomposition(ground_signals, P, n), u, S, C, P,
                    started, n, h)
     transfer = seat_transfer(model, signals, under, S, P, started, n, h)
-    chosen = selection(transfer.alpha_sel, signals.alpha_imu, checks, S, C, P, started, n, h)
+    chosen = selection(transfer.alpha_sel, signals.alpha_imu, gate.post, S, C, P, started)
     command = seat_command(chosen.alpha, checks.gain, S, P, started, h)
 
     values = [command.alpha, command.omega, command.theta,
@@ -877,7 +898,8 @@ def _step_function(
 
     x_next = layout.assemble({"started": 1.0} | aligned_state | signals.state
                              | ground_signals.state | transfer.state | chosen.state
-                             | command.state | checks.memory | under.state)
+                             | command.state | checks.memory | under.state
+                             | {"gate": gate.state})
     # cse: the stages share subexpressions (the ground's moment's share of the tracks' kern,
     # the machine's weight, the mass matrix's entries): evaluate each once
     return ca.Function("step", [x, u, p, c], [guarded_state(x_next, layout), y],

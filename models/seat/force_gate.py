@@ -29,9 +29,18 @@ takes that away. What tells the two apart is the force itself: its content over
 The seat path's output is then ``low + share (x − low)``, ``x`` the selected acceleration
 before the low-pass and ``low`` after it: the low-pass as set where the force is noise, none
 where the soil's force dominates its band.
+
+**Each component on its own.** The same test on one component's band power against its own
+noise (``m σ² G``, its own measured ``σ²``) gives that component's share, with which the
+component's own low-pass (``F_lowpass_x_hz``, ``F_lowpass_y_hz``) opens on the seat command's
+path, before the model: in fine grading the drag's horizontal component is smooth, and its
+estimate's noise is most of what it puts in the band, while the vertical one carries the
+soil's fast content (models/README.md §4.6).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -54,8 +63,21 @@ NOISE_GAIN_SAMPLES = 4000
 MEASURE_WARMUP = 200
 #: State: each component's band-pass (2 each), the averaged power, the internal steps per
 #: communication step of the last new sample; for the measured noise each component's last two
-#: new samples (2 each) and variance, their count, and the good new samples in a row (up to 2).
-STATE_SIZE = 14
+#: new samples (2 each) and variance, their count, and the good new samples in a row (up to 2);
+#: each component's averaged power.
+STATE_SIZE = 16
+
+
+@dataclass(frozen=True)
+class Shares:
+    """How far the low-passes open on one step (module docstring)."""
+
+    post: ca.SX
+    """The post low-pass's: both components' band power against their noise."""
+    components: tuple[ca.SX, ca.SX]
+    """Each force component's own low-pass's: its band power against its own noise."""
+    state: ca.SX
+    """The gate's next state."""
 
 
 def band_coefficients(fs: float) -> np.ndarray:
@@ -81,9 +103,9 @@ def noise_gain(coeffs: np.ndarray) -> float:
     return total
 
 
-def open_share(force: list, good, state: ca.SX, started, told, measured, spacing, held,
-               h: float) -> tuple[ca.SX, ca.SX]:
-    """The share of the post low-pass's complement to pass on this step (module docstring),
+def open_shares(force: list, good, state: ca.SX, started, told, measured, spacing, held,
+                h: float) -> Shares:
+    """The shares of the low-passes' complements to pass on this step (module docstring),
     and the next state. ``force``: the two checked components (N), ``good``: this sample's
     inputs are all good; ``told``: ``F_noise`` (N, r.m.s. per component; 0 = none told);
     ``measured``: ``F_noise_measured``; ``spacing``: internal steps since the last new sample,
@@ -91,14 +113,14 @@ def open_share(force: list, good, state: ca.SX, started, told, measured, spacing
     there. At the first sample the band-passes rest at that sample (output 0)."""
     band = band_coefficients(1.0 / h)
     coeffs, gain = ca.DM(band), noise_gain(band)
-    power, following = 0.0, []
+    power, following, averages = 0.0, [], []
     for i, f in enumerate(force):
         rest = highpass_steady_state(coeffs, f)
         y, s = biquad_step(coeffs, ca.if_else(started, state[2 * i : 2 * i + 2], rest), f)
         power = power + y * y
         following.append(s)
-    average_old = ca.if_else(started, state[4], 0.0)
-    average = average_old + (h / AVERAGING_TIME) * (power - average_old)
+        averages.append(_averaged(ca.if_else(started, state[14 + i], 0.0), y * y, h))
+    average = _averaged(ca.if_else(started, state[4], 0.0), power, h)
     steps = ca.if_else(ca.logic_and(started, held), state[5], spacing)
 
     fresh = ca.logic_not(held)
@@ -117,10 +139,23 @@ def open_share(force: list, good, state: ca.SX, started, told, measured, spacing
     run_next = ca.if_else(held, run, ca.if_else(good, ca.fmin(run + 1.0, 2.0), 0.0))
     ready = ca.logic_and(measured, counted >= MEASURE_WARMUP)
 
-    expected = ca.if_else(ready, (variances[0] + variances[1]) * gain,
-                          2.0 * told * told * steps * gain)
+    expected = [ca.if_else(ready, v * gain, told * told * steps * gain) for v in variances]
     on = ca.logic_or(ready, told > 0)
+    post = _wiener_share(average, ca.if_else(ready, (variances[0] + variances[1]) * gain,
+                                             2.0 * told * told * steps * gain), on)
+    components = tuple(_wiener_share(a, e, on) for a, e in zip(averages, expected, strict=True))
+    return Shares(post, components,
+                  ca.vertcat(*following, average, steps, *kept_next, *variances, counted,
+                             run_next, *averages))
+
+
+def _averaged(old, value, h: float):
+    """One step of the band power's first-order average over :data:`AVERAGING_TIME`."""
+    return old + (h / AVERAGING_TIME) * (value - old)
+
+
+def _wiener_share(average, expected, on):
+    """``snr/(snr + HALF_OPEN)`` of the average's excess over the ``expected`` noise power
+    (``snr = max(average/expected − 1, 0)``) while ``on``, else 0."""
     snr = ca.fmax(average / ca.fmax(expected, 1e-300) - 1.0, 0.0)
-    share = ca.if_else(on, snr / (snr + HALF_OPEN), 0.0)
-    return share, ca.vertcat(*following, average, steps, *kept_next, *variances, counted,
-                             run_next)
+    return ca.if_else(on, snr / (snr + HALF_OPEN), 0.0)

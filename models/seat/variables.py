@@ -125,10 +125,16 @@ def design_parameters(machine: Machine) -> tuple[Variable, ...]:
         _par("F_noise", "r.m.s. noise of the bucket-force estimate, per component; > 0 opens the"
              " post low-pass (post_lowpass_hz) as far as the force's 4-10 Hz content stands above"
              " this noise: its complement passes with the share snr/(snr + 2), output post_open;"
-             " 0 = the low-pass as set", 0.0, "N", lo=0, hi=1e6),
+             " each component's own low-pass (F_lowpass_x_hz, F_lowpass_y_hz) opens the same way"
+             " on that component's content; 0 = the low-passes as set", 0.0, "N", lo=0, hi=1e6),
         _par("F_noise_measured", "1 = the bucket-force estimate's noise is measured while the"
              " unit runs (second differences of new samples, as the IMU's), F_noise only until"
              " 1 s of good samples are in", 0, type_="Boolean"),
+        *(_par(f"F_lowpass_{axis}_hz", f"2nd-order low-pass on the bucket force's {name}"
+               " component on the seat command's path, before the model; opened as far as"
+               " that component's 4-10 Hz content stands above its noise (F_noise,"
+               " F_noise_measured); 0 = off", 0.0, "Hz", lo=0, hi=90)
+          for axis, name in (("x", "horizontal"), ("y", "vertical"))),
         *coupled_model.coupled_parameters(machine),
         *identification.identification_parameters(machine),
         _par("seat_scale", "scale of the seat command's acceleration (motion cueing's scale"

@@ -103,9 +103,12 @@ ALL_ONES = {f"w_{kind}[{j}]": 1.0 for kind in ("grav", "vel", "acc") for j in ra
 #: fuzzed for its safety, not for the filters' recovery time (below).
 ADAPTIVE = {"coupled": 1.0, "F_lag": 0.01, "post_lowpass_hz": 3.0, "F_noise": 250.0,
             "F_noise_measured": 1.0}
-DESIGNS = {"paper": {}, "all_ones": ALL_ONES, "adaptive": ADAPTIVE}
-#: The designs held to the filters' recovery time after a bad spell (the adaptive one is not:
-#: its coupled path remembers a force spell as the machine would, see the test).
+#: The coupled path with each force component's own low-pass opened by that component.
+SPLIT = {"coupled": 1.0, "F_lag": 0.01, "F_noise": 250.0, "F_noise_measured": 1.0,
+         "F_lowpass_x_hz": 1.5, "F_lowpass_y_hz": 3.5}
+DESIGNS = {"paper": {}, "all_ones": ALL_ONES, "adaptive": ADAPTIVE, "split": SPLIT}
+#: The designs held to the filters' recovery time after a bad spell (the coupled ones are not:
+#: their coupled path remembers a force spell as the machine would, see the test).
 RECOVERING = {"paper", "all_ones"}
 
 
@@ -448,9 +451,11 @@ SAFETY = st.fixed_dictionaries({
 # found by the search when RECOVERY_TIME was 6 s: every channel stepped for 0.9 s
 @example(spell_list=[("step", [0, 1, 2, 3, 4, 5, 6], 200, 178, -3.0, 0)], design="all_ones",
          safety={"hold_time": 0.0, "fade_time": 1.0, "stale_time": 0.0})
-# noise on the force far beyond its told size opens the adaptive design's low-pass while it
-# lasts
+# noise on the force far beyond its told size opens the adaptive design's low-pass (and the
+# split design's low-passes) while it lasts
 @example(spell_list=[("noise", [4, 5], 200, 178, 4.0, 7)], design="adaptive",
+         safety={"hold_time": 0.2, "fade_time": 1.0, "stale_time": 0.5})
+@example(spell_list=[("noise", [4, 5], 200, 178, 4.0, 7)], design="split",
          safety={"hold_time": 0.2, "fade_time": 1.0, "stale_time": 0.5})
 def test_bad_inputs_never_reach_the_outputs_and_the_filter_recovers(
         seat, unzipped, base, clean_runs, spell_list, design, safety):

@@ -44,39 +44,62 @@ def _scipy_band() -> tuple[np.ndarray, np.ndarray]:
     return signal.bilinear([w2 - w1, 0.0], [1.0, w2 - w1, w1 * w2], fs=FS)
 
 
-def reference_share(fx: np.ndarray, fy: np.ndarray, noise: float, steps: np.ndarray
-                    ) -> np.ndarray:
-    """The module's share by scipy: each component band-passed from rest at its first
-    sample, the power's first-order average, its excess over ``2 σ² m G`` (``G`` the sum of
-    the band-pass's squared impulse response, by ``lfilter``) as a Wiener gain."""
+def _reference_gain(band_powers: list, noise: float, steps: np.ndarray) -> np.ndarray:
+    """The Wiener gain of the first-order average of ``band_powers``' sum over what white
+    noise of ``noise`` on each of them puts there (``σ² m G`` each, ``G`` the sum of the
+    band-pass's squared impulse response, by ``lfilter``)."""
     b, a = _scipy_band()
-    power = sum(signal.lfilter(b, a, f - f[0]) ** 2 for f in (fx, fy))
     alpha = STEP_SIZE / force_gate.AVERAGING_TIME
-    average = signal.lfilter([alpha], [1.0, alpha - 1.0], power)
+    average = signal.lfilter([alpha], [1.0, alpha - 1.0], sum(band_powers))
     impulse = signal.lfilter(b, a, np.r_[1.0, np.zeros(4000)])
-    expected = 2.0 * noise ** 2 * steps * float(np.sum(impulse ** 2))
+    expected = len(band_powers) * noise ** 2 * steps * float(np.sum(impulse ** 2))
     snr = np.maximum(average / expected - 1.0, 0.0)
     return snr / (snr + force_gate.HALF_OPEN)
 
 
-def unit_share(fx: np.ndarray, fy: np.ndarray, noise: float, held=None, spacing=None,
-               measured: bool = False) -> np.ndarray:
-    """``open_share`` stepped sample by sample as the unit's step calls it (every input
-    good)."""
+def _band_powers(fx: np.ndarray, fy: np.ndarray) -> list[np.ndarray]:
+    """Each component band-passed from rest at its first sample, squared (scipy)."""
+    b, a = _scipy_band()
+    return [signal.lfilter(b, a, f - f[0]) ** 2 for f in (fx, fy)]
+
+
+def reference_share(fx: np.ndarray, fy: np.ndarray, noise: float, steps: np.ndarray
+                    ) -> np.ndarray:
+    """The module's post share by scipy: both components' band power against ``2 σ² m G``."""
+    return _reference_gain(_band_powers(fx, fy), noise, steps)
+
+
+def reference_component_shares(fx: np.ndarray, fy: np.ndarray, noise: float,
+                               steps: np.ndarray) -> list[np.ndarray]:
+    """Each component's share by scipy: its own band power against ``σ² m G``."""
+    return [_reference_gain([power], noise, steps) for power in _band_powers(fx, fy)]
+
+
+def unit_shares(fx: np.ndarray, fy: np.ndarray, noise: float, held=None, spacing=None,
+                measured: bool = False) -> np.ndarray:
+    """``open_shares`` stepped sample by sample as the unit's step calls it (every input
+    good): columns post, horizontal, vertical."""
     f = ca.SX.sym("f", 2)
     state = ca.SX.sym("s", force_gate.STATE_SIZE)
     started, held_sym, spacing_sym = ca.SX.sym("started"), ca.SX.sym("h"), ca.SX.sym("m")
-    share, following = force_gate.open_share([f[0], f[1]], True, state, started > 0.5, noise,
-                                             measured, spacing_sym, held_sym > 0.5, STEP_SIZE)
-    step = ca.Function("gate", [f, state, started, held_sym, spacing_sym], [share, following])
+    shares = force_gate.open_shares([f[0], f[1]], True, state, started > 0.5, noise, measured,
+                                    spacing_sym, held_sym > 0.5, STEP_SIZE)
+    step = ca.Function("gate", [f, state, started, held_sym, spacing_sym],
+                       [ca.vertcat(shares.post, *shares.components), shares.state])
     held = np.zeros(fx.size) if held is None else held
     spacing = np.ones(fx.size) if spacing is None else spacing
     s = np.zeros(force_gate.STATE_SIZE)
-    out = np.empty(fx.size)
+    out = np.empty((fx.size, 3))
     for k in range(fx.size):
         value, s = step([fx[k], fy[k]], s, float(k > 0), held[k], spacing[k])
-        out[k] = float(value)
+        out[k] = np.asarray(value).ravel()
     return out
+
+
+def unit_share(fx: np.ndarray, fy: np.ndarray, noise: float, held=None, spacing=None,
+               measured: bool = False) -> np.ndarray:
+    """The post share of :func:`unit_shares`."""
+    return unit_shares(fx, fy, noise, held, spacing, measured)[:, 0]
 
 
 def test_the_band_pass_is_its_analog_prototype_at_the_warped_frequencies():
@@ -139,6 +162,37 @@ def test_the_share_is_the_wiener_gain_of_the_band_s_excess_over_the_told_noise()
     assert got[settled].mean() == pytest.approx(snr / (snr + force_gate.HALF_OPEN), rel=0.1)
     # told no noise: closed
     assert np.all(unit_share(fx, fy, 0.0) == 0.0)
+
+
+def test_each_component_s_share_is_the_wiener_gain_of_its_own_band_s_excess():
+    """The burst is on the vertical component only: its share opens as the closed form of
+    the sinusoid over one component's noise (twice the post share's snr), the horizontal
+    one's stays shut as on noise alone; both are scipy's reference sample by sample, also
+    held four steps by a master."""
+    t, fx, fy, burst = _noise_and_burst(seed=6)
+    got = unit_shares(fx, fy, SIGMA)
+    for column, expected in zip(got[:, 1:].T, reference_component_shares(fx, fy, SIGMA,
+                                                                         np.ones(t.size)),
+                                strict=True):
+        np.testing.assert_allclose(column, expected, rtol=1e-9, atol=1e-12)
+    coeffs = force_gate.band_coefficients(FS)
+    _, h6 = signal.freqz(coeffs[:3], np.r_[1.0, coeffs[3:]], worN=[6.0], fs=FS)
+    snr = (400.0 ** 2 / 2 * abs(h6[0]) ** 2) / (SIGMA ** 2 * force_gate.noise_gain(coeffs))
+    settled = burst & (t > 9.5)
+    assert got[settled, 2].mean() == pytest.approx(snr / (snr + force_gate.HALF_OPEN),
+                                                   rel=0.1)
+    assert got[settled, 2].mean() > got[settled, 0].mean() + 0.05  # measured 0.888, 0.799
+    assert got[(t > 3.0), 1].mean() < 0.08
+    fx_held, fy_held = np.repeat(fx[::4], 4), np.repeat(fy[::4], 4)
+    held = (np.arange(t.size) % 4 != 0).astype(float)
+    spacing = np.where(held > 0, np.arange(t.size) % 4 + 1.0, 4.0)
+    spacing[0] = 1.0
+    steps = np.r_[np.ones(4), np.full(t.size - 4, 4.0)]
+    got_held = unit_shares(fx_held, fy_held, SIGMA, held, spacing)
+    for column, expected in zip(got_held[:, 1:].T,
+                                reference_component_shares(fx_held, fy_held, SIGMA, steps),
+                                strict=True):
+        np.testing.assert_allclose(column, expected, rtol=1e-9, atol=1e-12)
 
 
 def test_a_master_s_held_samples_count_as_that_much_more_noise():
@@ -240,6 +294,47 @@ def test_without_a_low_pass_to_open_the_noise_changes_nothing(clay_record):
     assert told[:, names.index("post_open")].max() > 0.9
 
 
+def _opened_force(f: np.ndarray, hz: float, share: np.ndarray) -> np.ndarray:
+    """``low + share (f − low)``, ``low`` scipy's 2nd-order Butterworth at ``hz`` from rest at
+    the first sample."""
+    b, a = signal.butter(2, hz, fs=FS)
+    low = signal.lfilter(b, a, f - f[0]) + f[0]
+    return low + share * (f - low)
+
+
+def test_the_seat_path_s_force_is_each_component_low_passed_and_opened_by_its_share(
+        clay_record):
+    """Each component's own low-pass (1.5 Hz and 3.5 Hz) opened by its own share, in the
+    unit, is the unit without them fed the force scipy's reference low-passes and opens:
+    every output but ``post_open`` agrees (measured to 5e-15 of each output's size) on
+    clay_hard_dig's record, over which each share runs from shut to open (their means 0.48
+    and 0.49)."""
+    model = unit_model("SalientSeat", load_machine())
+    u = clay_record[:2000]
+    inputs = [v.name for v in model.inputs]
+    ix, iy = inputs.index("F_x"), inputs.index("F_y")
+    common = {"source_mode": 0, "w_ext": 1.0, "coupled": 1, "cond_pass_hz": 10.0,
+              "cond_stop_hz": 20.0}
+    split = model.simulate(u, model.parameter_vector(
+        common | {"F_noise": SIGMA, "F_lowpass_x_hz": 1.5, "F_lowpass_y_hz": 3.5}))
+    shares = reference_component_shares(u[:, ix], u[:, iy], SIGMA, np.ones(len(u)))
+    fed = u.copy()
+    fed[:, ix] = _opened_force(u[:, ix], 1.5, shares[0])
+    fed[:, iy] = _opened_force(u[:, iy], 3.5, shares[1])
+    plain = model.simulate(fed, model.parameter_vector(common))
+    names = [v.name for v in model.outputs]
+    for k, name in enumerate(names):
+        if name != "post_open":
+            scale = max(float(np.max(np.abs(plain[:, k]))), 1e-12)
+            np.testing.assert_allclose(split[:, k], plain[:, k], rtol=0, atol=1e-12 * scale,
+                                       err_msg=name)
+    for share in shares:
+        assert share.min() == 0.0 and share.max() > 0.99
+    unopened = model.simulate(u, model.parameter_vector(common))
+    assert not np.allclose(unopened[:, names.index("tau_ex[2]")],
+                           split[:, names.index("tau_ex[2]")], rtol=1e-3)
+
+
 def _feel(scenario: str, design: str) -> float:
     row = safe_case_row(Case(scenario, design, (), "direct", (10.0, 20.0)), DEFAULT_DESIGNS)
     assert row["status"] == "ok", row.get("error")
@@ -259,3 +354,4 @@ def test_the_adaptive_design_keeps_more_of_the_soil_than_either_fixed_one(scenar
     others = [_feel(scenario, d) for d in ("selective_coupled", "selective_coupled_soft")]
     assert adaptive >= 0.9
     assert adaptive > max(others)
+
