@@ -120,9 +120,11 @@ def write_site_scenario(folder: Path, ground: float, scenario: str = "paper_cycl
     must not have yet)."""
     source = scenario_path(scenario).read_text(encoding="utf-8")
     base = load_scenario(scenario).machine.base
-    assert "\n[base]" not in source and "\n[driver]" in source
+    assert "\n[base]" not in source
     path = folder / f"{Path(scenario).stem}_site_{ground:g}.toml"
-    path.write_text(source.replace(
-        "\n[driver]", f"\n[base]\nk_b = {ground * base.k_b!r}\nc_b = {ground * base.c_b!r}\n\n"
-        "[driver]", 1))
+    table = f"\n[base]\nk_b = {ground * base.k_b!r}\nc_b = {ground * base.c_b!r}\n"
+    if "\n[driver]" in source:  # before the driver's table, where the shipped files keep it
+        path.write_text(source.replace("\n[driver]", f"{table}\n[driver]", 1))
+    else:
+        path.write_text(source + table)
     return path

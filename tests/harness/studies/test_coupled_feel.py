@@ -23,6 +23,9 @@ What is claimed, with the measured figures (models/README.md §4.5):
   the scenario's 250 N force noise the coupled path keeps r = 0.57, with a noise-free force
   estimate 0.994, and no filter after it reaches 0.9 (the best linear one, fitted to the
   truth on other noise seeds, 0.829–0.874);
+- ``selective_coupled_split``, which low-passes each force component on its own before the
+  model, gets past that bound on every one of the six seeds (0.892–0.920, mean 0.906) and
+  keeps the adaptive design's feel in the same machine's clay_hard_dig;
 - ``selective_coupled_scaled`` (0.35 of the adaptive design's size) loads less than the study's
   design even where the soil moves the machine most against what that design sees
   (sand_fast_cycle on the 20 t machine, where its scale was chosen), and on paper_cycle;
@@ -111,16 +114,17 @@ def _lagged_copies(signal: np.ndarray, ahead: int, memory: int) -> np.ndarray:
     return np.column_stack([np.roll(signal, j - ahead) for j in range(ahead + memory + 1)])
 
 
-def test_no_filter_of_the_force_path_reaches_the_target_in_the_small_machines_fine_grading(
-        folder):
-    """Whatever filter follows the coupled path, its feel on the 6 t machine's fine grading is
-    bounded by the force estimate's noise: the best linear filter of ``selective_coupled``'s
-    command (0.3 s ahead, 0.5 s back: any delay the lag window admits), fitted by least
-    squares to the truth itself on five noise seeds and judged on the sixth, stays below 0.9
-    in every one of the six folds (measured 0.829–0.874), while it beats the soft design's 4 Hz
-    low-pass (measured 0.796 on the scenario's own seed)."""
+NOISE_SEEDS = range(1, 7)
+
+
+@pytest.fixture(scope="module")
+def fitted_bounds(folder) -> list[float]:
+    """The best linear filter of ``selective_coupled``'s command on the 6 t machine's fine
+    grading (0.3 s ahead, 0.5 s back: any delay the lag window admits), fitted by least
+    squares to the truth itself on five noise seeds, judged on the sixth: its correlation in
+    each of the six folds."""
     scenario = _scenario(folder, "fine_grading", "mini6")
-    runs = [_traces(scenario, "selective_coupled", (("seed", seed),)) for seed in range(1, 7)]
+    runs = [_traces(scenario, "selective_coupled", (("seed", seed),)) for seed in NOISE_SEEDS]
     t = runs[0]["t"]
     fs = 1.0 / (t[1] - t[0])
     ahead, memory = round(BOUND_AHEAD * fs), round(BOUND_MEMORY * fs)
@@ -133,10 +137,42 @@ def test_no_filter_of_the_force_path_reaches_the_target_in_the_small_machines_fi
         weights, *_ = np.linalg.lstsq(np.vstack([taps[i] for i in fitted]),
                                       np.concatenate([truths[i] for i in fitted]), rcond=None)
         bounds.append(np.corrcoef(taps[held_out] @ weights, truths[held_out])[0, 1])
+    return bounds
+
+
+def test_no_filter_of_the_force_path_reaches_the_target_in_the_small_machines_fine_grading(
+        folder, fitted_bounds):
+    """Whatever filter follows the coupled path, its feel on the 6 t machine's fine grading is
+    bounded by the force estimate's noise: the best linear filter of ``selective_coupled``'s
+    command stays below 0.9 in every one of the six folds (measured 0.829–0.874), while it
+    beats the soft design's 4 Hz low-pass (measured 0.796 on the scenario's own seed)."""
+    scenario = _scenario(folder, "fine_grading", "mini6")
     soft = _traces(scenario, "selective_coupled_soft")
     soft_r = brute_feel(soft["seat_alpha"], soft["true_ddq1_soil"], soft["t"]).correlation
-    assert max(bounds) < 0.9
-    assert min(bounds) > soft_r
+    assert max(fitted_bounds) < 0.9
+    assert min(fitted_bounds) > soft_r
+
+
+def test_each_force_component_on_its_own_gets_past_that_bound(folder, fitted_bounds):
+    """Before the model, each component of the force has its own share of signal and noise:
+    ``selective_coupled_split`` low-passes each where it is noise, and on each of the same six
+    noise seeds keeps more of the soil than the best filter fitted to the truth after the
+    coupled path in any fold (measured 0.892–0.920, mean 0.906; the adaptive design, one
+    low-pass after the model, 0.828 on the four first), while clay_hard_dig on the same
+    machine, whose components both carry the soil's fast content, keeps the adaptive design's
+    feel (measured 0.980 against 0.981)."""
+    scenario = _scenario(folder, "fine_grading", "mini6")
+    split = [_traces(scenario, "selective_coupled_split", (("seed", seed),))
+             for seed in NOISE_SEEDS]
+    feel = [brute_feel(r["seat_alpha"], r["true_ddq1_soil"], r["t"]).correlation for r in split]
+    assert min(feel) > max(fitted_bounds)
+    assert np.mean(feel) >= 0.9
+    clay = _scenario(folder, "clay_hard_dig", "mini6")
+    by_design = {design: _traces(clay, design)
+                 for design in ("selective_coupled_split", "selective_coupled_adaptive")}
+    clay_feel = {d: brute_feel(r["seat_alpha"], r["true_ddq1_soil"], r["t"]).correlation
+                 for d, r in by_design.items()}
+    assert clay_feel["selective_coupled_split"] >= clay_feel["selective_coupled_adaptive"] - 0.01
 
 
 def test_scaled_coupled_design_keeps_more_feel_than_the_studys_with_less_load():

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from scipy import integrate, signal
 
-from harness.designs import DEFAULT_DESIGNS
+from harness.designs import DEFAULT_DESIGNS, select_design
 from harness.scenario import load_scenario
 from harness.signals import seat_input_columns
-from harness.simulation.direct import run_direct
+from harness.simulation.direct import run_direct, run_plant, run_seat
 from harness.studies.bench import TRACES, Case, safe_case_row
 from models.fmu.registry import unit_model
 from models.machine import load_machine
@@ -27,6 +27,7 @@ from models.seat import force_gate
 from tests.helpers.feel_reference import brute_feel
 from tests.helpers.fmu_master import Master
 from tests.helpers.fmu_support import build, run_slave
+from tests.helpers.machines import write_site_scenario
 
 FS = 1.0 / STEP_SIZE
 SIGMA = 250.0
@@ -355,3 +356,23 @@ def test_the_adaptive_design_keeps_more_of_the_soil_than_either_fixed_one(scenar
     assert adaptive >= 0.9
     assert adaptive > max(others)
 
+
+def test_the_split_design_keeps_more_of_fine_grading_on_a_stiff_ground(tmp_path):
+    """Fine grading on a ground twice as stiff and as damped as the machine file's, each
+    design told the site's ground: the base's rocking moves up in frequency, where the
+    force estimate's noise is more of what the seat is driven by, and one low-pass after the
+    model keeps less of the soil than each component's own before it (measured on the
+    scenario's seed 0.797 against 0.857; over four noise seeds 0.760 against 0.849)."""
+    site = load_scenario(write_site_scenario(tmp_path, 2.0, "fine_grading"))
+    signals = run_plant(site).signals
+    u = signals[seat_input_columns(site.machine.n)].to_numpy(dtype=float)
+    unit = unit_model("SalientSeat", site.machine)
+    told = {"k_b": site.ground.k_b, "c_b": site.ground.c_b, "cond_pass_hz": 10.0,
+            "cond_stop_hz": 20.0}
+    feel = {}
+    for design in ("selective_coupled_adaptive", "selective_coupled_split"):
+        seat = run_seat(site.machine, u, select_design(unit, design).parameters | told)
+        feel[design] = brute_feel(seat["seat_alpha"].to_numpy(),
+                                  signals["true_ddq1_soil"].to_numpy(),
+                                  signals["t"].to_numpy()).correlation
+    assert feel["selective_coupled_split"] > feel["selective_coupled_adaptive"] + 0.04
