@@ -357,22 +357,27 @@ def test_the_adaptive_design_keeps_more_of_the_soil_than_either_fixed_one(scenar
     assert adaptive > max(others)
 
 
-def test_the_split_design_keeps_more_of_fine_grading_on_a_stiff_ground(tmp_path):
+def test_the_split_design_keeps_more_of_fine_grading_on_a_stiff_ground_and_finds_it(tmp_path):
     """Fine grading on a ground twice as stiff and as damped as the machine file's, each
     design told the site's ground: the base's rocking moves up in frequency, where the
     force estimate's noise is more of what the seat is driven by, and one low-pass after the
     model keeps less of the soil than each component's own before it (measured on the
-    scenario's seed 0.797 against 0.857; over four noise seeds 0.760 against 0.849)."""
+    scenario's seed 0.797 against 0.857; over four noise seeds 0.760 against 0.849). Not
+    told, ``selective_coupled_split_ground`` finds the ground and keeps the feel of the
+    split design told it, within the issue's 0.02 (measured 0.0014; over eight seeds within
+    0.01)."""
     site = load_scenario(write_site_scenario(tmp_path, 2.0, "fine_grading"))
     signals = run_plant(site).signals
     u = signals[seat_input_columns(site.machine.n)].to_numpy(dtype=float)
     unit = unit_model("SalientSeat", site.machine)
-    told = {"k_b": site.ground.k_b, "c_b": site.ground.c_b, "cond_pass_hz": 10.0,
-            "cond_stop_hz": 20.0}
-    feel = {}
-    for design in ("selective_coupled_adaptive", "selective_coupled_split"):
-        seat = run_seat(site.machine, u, select_design(unit, design).parameters | told)
-        feel[design] = brute_feel(seat["seat_alpha"].to_numpy(),
-                                  signals["true_ddq1_soil"].to_numpy(),
-                                  signals["t"].to_numpy()).correlation
-    assert feel["selective_coupled_split"] > feel["selective_coupled_adaptive"] + 0.04
+    conditioning = {"cond_pass_hz": 10.0, "cond_stop_hz": 20.0}
+    told = conditioning | {"k_b": site.ground.k_b, "c_b": site.ground.c_b}
+
+    def feel(design: str, settings: dict) -> float:
+        seat = run_seat(site.machine, u, select_design(unit, design).parameters | settings)
+        return brute_feel(seat["seat_alpha"].to_numpy(), signals["true_ddq1_soil"].to_numpy(),
+                          signals["t"].to_numpy()).correlation
+
+    split = feel("selective_coupled_split", told)
+    assert split > feel("selective_coupled_adaptive", told) + 0.04
+    assert feel("selective_coupled_split_ground", conditioning) >= split - 0.02
