@@ -24,8 +24,9 @@ What is claimed, with the measured figures (models/README.md §4.5):
   estimate 0.994, and no filter after it reaches 0.9 (the best linear one, fitted to the
   truth on other noise seeds, 0.829–0.874);
 - ``selective_coupled_split``, which low-passes each force component on its own before the
-  model, gets past that bound on every one of the six seeds (0.892–0.920, mean 0.906) and
-  keeps the adaptive design's feel in the same machine's clay_hard_dig;
+  model, gets past that bound on every one of the six seeds (0.892–0.920, mean 0.906), to
+  within 0.02 of two filters fitted to the truth on the components' commands (0.898–0.926),
+  and keeps the adaptive design's feel in the same machine's clay_hard_dig;
 - ``selective_coupled_scaled`` (0.35 of the adaptive design's size) loads less than the study's
   design even where the soil moves the machine most against what that design sees
   (sand_fast_cycle on the 20 t machine, where its scale was chosen), and on paper_cycle;
@@ -117,56 +118,89 @@ def _lagged_copies(signal: np.ndarray, ahead: int, memory: int) -> np.ndarray:
 NOISE_SEEDS = range(1, 7)
 
 
-@pytest.fixture(scope="module")
-def fitted_bounds(folder) -> list[float]:
-    """The best linear filter of ``selective_coupled``'s command on the 6 t machine's fine
-    grading (0.3 s ahead, 0.5 s back: any delay the lag window admits), fitted by least
-    squares to the truth itself on five noise seeds, judged on the sixth: its correlation in
-    each of the six folds."""
-    scenario = _scenario(folder, "fine_grading", "mini6")
-    runs = [_traces(scenario, "selective_coupled", (("seed", seed),)) for seed in NOISE_SEEDS]
-    t = runs[0]["t"]
+def _fold_bounds(channels: list[list[np.ndarray]], truths: list[np.ndarray],
+                 t: np.ndarray) -> list[float]:
+    """The best linear filters (0.3 s ahead, 0.5 s back: any delay the lag window admits) of
+    each run's ``channels``, fitted together by least squares to the truth itself on all runs
+    but one and judged on that one: their correlation in each fold."""
     fs = 1.0 / (t[1] - t[0])
     ahead, memory = round(BOUND_AHEAD * fs), round(BOUND_MEMORY * fs)
     inside = (t > SETTLE_S + BOUND_MEMORY) & (t < t[-1] - BOUND_AHEAD)
-    taps = [_lagged_copies(run["seat_alpha"], ahead, memory)[inside] for run in runs]
-    truths = [run["true_ddq1_soil"][inside] for run in runs]
+    taps = [np.hstack([_lagged_copies(c, ahead, memory)[inside] for c in run])
+            for run in channels]
+    kept = [truth[inside] for truth in truths]
     bounds = []
-    for held_out in range(len(runs)):
-        fitted = [i for i in range(len(runs)) if i != held_out]
+    for held_out in range(len(taps)):
+        fitted = [i for i in range(len(taps)) if i != held_out]
         weights, *_ = np.linalg.lstsq(np.vstack([taps[i] for i in fitted]),
-                                      np.concatenate([truths[i] for i in fitted]), rcond=None)
-        bounds.append(np.corrcoef(taps[held_out] @ weights, truths[held_out])[0, 1])
+                                      np.concatenate([kept[i] for i in fitted]), rcond=None)
+        bounds.append(np.corrcoef(taps[held_out] @ weights, kept[held_out])[0, 1])
     return bounds
 
 
+@pytest.fixture(scope="module")
+def fine_grading_folds(folder) -> dict[str, list[float]]:
+    """On the 6 t machine's fine grading, six noise seeds: the fold bounds (``_fold_bounds``)
+    of ``selective_coupled``'s command (``whole``) and of its two commands driven by one
+    measured force component each, the other set to zero (``components``)."""
+    scenario = _scenario(folder, "fine_grading", "mini6")
+    settings = select_design(unit_model("SalientSeat", load_scenario(scenario).machine),
+                             "selective_coupled").parameters | {
+        "cond_pass_hz": CONDITIONING[0], "cond_stop_hz": CONDITIONING[1]}
+    whole, components, truths = [], [], []
+    for seed in NOISE_SEEDS:
+        site = varied_scenario(scenario, (("seed", seed),))
+        signals = run_plant(site).signals
+        columns = seat_input_columns(site.machine.n)
+        u = signals[columns].to_numpy(dtype=float)
+        whole.append([run_seat(site.machine, u, settings)["seat_alpha"].to_numpy()])
+        alone = []
+        for zeroed in ("F_y", "F_x"):
+            v = u.copy()
+            v[:, columns.index(zeroed)] = 0.0
+            alone.append(run_seat(site.machine, v, settings)["seat_alpha"].to_numpy())
+        components.append(alone)
+        truths.append(signals["true_ddq1_soil"].to_numpy())
+    t = signals["t"].to_numpy()
+    return {"whole": _fold_bounds(whole, truths, t),
+            "components": _fold_bounds(components, truths, t)}
+
+
 def test_no_filter_of_the_force_path_reaches_the_target_in_the_small_machines_fine_grading(
-        folder, fitted_bounds):
+        folder, fine_grading_folds):
     """Whatever filter follows the coupled path, its feel on the 6 t machine's fine grading is
     bounded by the force estimate's noise: the best linear filter of ``selective_coupled``'s
-    command stays below 0.9 in every one of the six folds (measured 0.829–0.874), while it
-    beats the soft design's 4 Hz low-pass (measured 0.796 on the scenario's own seed)."""
+    command, fitted to the truth itself on five noise seeds and judged on the sixth, stays
+    below 0.9 in every one of the six folds (measured 0.829–0.874), while it beats the soft
+    design's 4 Hz low-pass (measured 0.796 on the scenario's own seed). Two filters, one of
+    the command each force component drives alone, get further in every fold (measured
+    0.898–0.926): before the model the components' signal and noise differ."""
     scenario = _scenario(folder, "fine_grading", "mini6")
     soft = _traces(scenario, "selective_coupled_soft")
     soft_r = brute_feel(soft["seat_alpha"], soft["true_ddq1_soil"], soft["t"]).correlation
-    assert max(fitted_bounds) < 0.9
-    assert min(fitted_bounds) > soft_r
+    whole, components = fine_grading_folds["whole"], fine_grading_folds["components"]
+    assert max(whole) < 0.9
+    assert min(whole) > soft_r
+    assert all(c > w + 0.02 for c, w in zip(components, whole, strict=True))
 
 
-def test_each_force_component_on_its_own_gets_past_that_bound(folder, fitted_bounds):
+def test_each_force_component_on_its_own_gets_past_that_bound(folder, fine_grading_folds):
     """Before the model, each component of the force has its own share of signal and noise:
     ``selective_coupled_split`` low-passes each where it is noise, and on each of the same six
     noise seeds keeps more of the soil than the best filter fitted to the truth after the
     coupled path in any fold (measured 0.892–0.920, mean 0.906; the adaptive design, one
-    low-pass after the model, 0.828 on the four first), while clay_hard_dig on the same
-    machine, whose components both carry the soil's fast content, keeps the adaptive design's
-    feel (measured 0.980 against 0.981)."""
+    low-pass after the model, 0.828 on the four first) and comes within 0.02 of the two
+    filters fitted to the truth on the components (at most 0.017 behind them), while
+    clay_hard_dig on the same machine, whose components both carry the soil's fast content,
+    keeps the adaptive design's feel (measured 0.980 against 0.981)."""
     scenario = _scenario(folder, "fine_grading", "mini6")
     split = [_traces(scenario, "selective_coupled_split", (("seed", seed),))
              for seed in NOISE_SEEDS]
     feel = [brute_feel(r["seat_alpha"], r["true_ddq1_soil"], r["t"]).correlation for r in split]
-    assert min(feel) > max(fitted_bounds)
+    assert min(feel) > max(fine_grading_folds["whole"])
     assert np.mean(feel) >= 0.9
+    assert all(f >= c - 0.02
+               for f, c in zip(feel, fine_grading_folds["components"], strict=True))
     clay = _scenario(folder, "clay_hard_dig", "mini6")
     by_design = {design: _traces(clay, design)
                  for design in ("selective_coupled_split", "selective_coupled_adaptive")}
