@@ -20,9 +20,9 @@ step runs, in order, one function per stage:
    component's 4–10 Hz content stands above its noise, :mod:`models.seat.force_gate`; on the
    identification's the joint angles and the IMU rate through the same lag); the study's
    Butterworth low-pass (``buttord`` from ``cond_pass_hz``/``cond_stop_hz``, 3 dB / 25 dB)
-   runs forward only on q, F and omega_seat; the nine-point stencil runs with a 4-sample delay per
-   differentiation; every signal is delayed to the time base of ``ddq`` (8 samples behind the
-   low-passed signals). Total latency at low frequency: ``F_lag`` + the low-pass's DC group
+   runs forward only on q, F and omega_seat; the nine-point stencil runs with a 4-sample delay
+   per differentiation; every signal is delayed to the time base of ``ddq`` (8 samples behind
+   the low-passed signals). Total latency at low frequency: ``F_lag`` + the low-pass's DC group
    delay + 8 samples (output ``latency``). Then :func:`base_motion`: joint 1's rate and
    acceleration from the IMU, its angle from the pendulum inclinometer corrected by them and
    blended with the integrated rate (:mod:`models.seat.base_pitch`).
@@ -464,8 +464,8 @@ def _filtered(signals: list, channels: list[int], coeffs: ca.SX, stored: ca.SX, 
     return out, ca.vertcat(*following)
 
 
-def aligned_inputs(clean: ca.SX, shares: tuple, S: VectorView, C: VectorView, started,
-                   n: int):
+def aligned_inputs(clean: ca.SX, shares: tuple[ca.SX, ca.SX], S: VectorView, C: VectorView,
+                   started, n: int):
     """Stage 2a: the inputs brought to the bucket force's instant (``F_lag``, models/README.md
     §4.2), once per signal path; returns ``(seat, ground, state)``.
 
@@ -474,7 +474,7 @@ def aligned_inputs(clean: ca.SX, shares: tuple, S: VectorView, C: VectorView, st
     ``F_lag_restore``; with it, they pass the all-pass of the same delay (``seat_lag``) and the
     force passes the lag undone, then that all-pass (``restore``). On the seat command's path
     each force component then passes its own low-pass (``F_lowpass_x_hz``, ``F_lowpass_y_hz``),
-    its complement with the component's share ``shares`` (models/README.md §4.6)."""
+    its complement with the component's share ``shares`` (models/README.md §4.7)."""
     joints = [*range(n), n + 2]
     signals = [clean[i] for i in range(n + 3)]
     ground, lag_next = _filtered(signals, joints, C["lag"], S["lag"], started)

@@ -35,7 +35,7 @@ noise (``m σ² G``, its own measured ``σ²``) gives that component's share, wi
 component's own low-pass (``F_lowpass_x_hz``, ``F_lowpass_y_hz``) opens on the seat command's
 path, before the model: in fine grading the drag's horizontal component is smooth, and its
 estimate's noise is most of what it puts in the band, while the vertical one carries the
-soil's fast content (models/README.md §4.6).
+soil's fast content (models/README.md §4.7).
 """
 
 from __future__ import annotations
