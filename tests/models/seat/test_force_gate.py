@@ -147,6 +147,19 @@ def _noise_and_burst(seed: int, n: int = 4000, amplitude: float = 400.0):
     return t, fx, fy, burst
 
 
+def _held_four_steps(fx: np.ndarray, fy: np.ndarray):
+    """The force as a master stepping 20 ms gives it (each sample held four internal steps):
+    ``(fx, fy, held, spacing, steps)``, ``held`` 1 on the repeating steps, ``spacing`` the
+    internal steps since the last new sample, ``steps`` the communication step's length the
+    share expects (1 until the first step has ended)."""
+    size = fx.size
+    held = (np.arange(size) % 4 != 0).astype(float)
+    spacing = np.where(held > 0, np.arange(size) % 4 + 1.0, 4.0)
+    spacing[0] = 1.0
+    steps = np.r_[np.ones(4), np.full(size - 4, 4.0)]
+    return np.repeat(fx[::4], 4), np.repeat(fy[::4], 4), held, spacing, steps
+
+
 def test_the_share_is_the_wiener_gain_of_the_band_s_excess_over_the_told_noise():
     t, fx, fy, burst = _noise_and_burst(seed=1)
     got = unit_share(fx, fy, SIGMA)
@@ -184,11 +197,7 @@ def test_each_component_s_share_is_the_wiener_gain_of_its_own_band_s_excess():
                                                    rel=0.1)
     assert got[settled, 2].mean() > got[settled, 0].mean() + 0.05  # measured 0.888, 0.799
     assert got[(t > 3.0), 1].mean() < 0.08
-    fx_held, fy_held = np.repeat(fx[::4], 4), np.repeat(fy[::4], 4)
-    held = (np.arange(t.size) % 4 != 0).astype(float)
-    spacing = np.where(held > 0, np.arange(t.size) % 4 + 1.0, 4.0)
-    spacing[0] = 1.0
-    steps = np.r_[np.ones(4), np.full(t.size - 4, 4.0)]
+    fx_held, fy_held, held, spacing, steps = _held_four_steps(fx, fy)
     got_held = unit_shares(fx_held, fy_held, SIGMA, held, spacing)
     for column, expected in zip(got_held[:, 1:].T,
                                 reference_component_shares(fx_held, fy_held, SIGMA, steps),
@@ -201,11 +210,7 @@ def test_a_master_s_held_samples_count_as_that_much_more_noise():
     white noise four times as strong, which the share expects from the communication step's
     length (the spacing of its new sample)."""
     t, fx, fy, _ = _noise_and_burst(seed=2)
-    fx_held, fy_held = np.repeat(fx[::4], 4), np.repeat(fy[::4], 4)
-    held = (np.arange(t.size) % 4 != 0).astype(float)
-    spacing = np.where(held > 0, np.arange(t.size) % 4 + 1.0, 4.0)
-    spacing[0] = 1.0
-    steps = np.r_[np.ones(4), np.full(t.size - 4, 4.0)]
+    fx_held, fy_held, held, spacing, steps = _held_four_steps(fx, fy)
     got = unit_share(fx_held, fy_held, SIGMA, held, spacing)
     np.testing.assert_allclose(got, reference_share(fx_held, fy_held, SIGMA, steps),
                                rtol=1e-9, atol=1e-12)
@@ -243,12 +248,8 @@ def test_the_measured_noise_counts_a_master_s_held_samples():
     the held record's power (``m σ²``, as the IMU's): the share is the one told the right noise
     and the step's length, and stays shut on the noise."""
     t, fx, fy, _ = _noise_and_burst(seed=5)
-    fx_held, fy_held = np.repeat(fx[::4], 4), np.repeat(fy[::4], 4)
-    held = (np.arange(t.size) % 4 != 0).astype(float)
-    spacing = np.where(held > 0, np.arange(t.size) % 4 + 1.0, 4.0)
-    spacing[0] = 1.0
+    fx_held, fy_held, held, spacing, steps = _held_four_steps(fx, fy)
     got = unit_share(fx_held, fy_held, 0.0, held, spacing, measured=True)
-    steps = np.r_[np.ones(4), np.full(t.size - 4, 4.0)]
     right = reference_share(fx_held, fy_held, SIGMA, steps)
     warm = t > 2.0
     np.testing.assert_allclose(got[warm], right[warm], atol=0.08)
