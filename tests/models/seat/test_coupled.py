@@ -311,7 +311,8 @@ def test_shipped_coupled_designs_are_the_bucket_force_through_the_machine():
 
     designs = load_designs(unit_model("SalientSeat", load_machine()))
     for name in ("selective_coupled", "selective_coupled_soft", "selective_coupled_adaptive",
-                 "selective_coupled_ground", "selective_coupled_adaptive_ground"):
+                 "selective_coupled_ground", "selective_coupled_adaptive_ground",
+                 "selective_coupled_split", "selective_coupled_split_ground"):
         settings = designs[name].parameters
         weights = {k: v for k, v in settings.items() if k.startswith("w_")}
         assert settings["coupled"] == 1 and settings["source_mode"] == 0
@@ -320,6 +321,12 @@ def test_shipped_coupled_designs_are_the_bucket_force_through_the_machine():
     assert designs["selective_coupled_adaptive_ground"].parameters["base_identify"] == 1
     assert designs["selective_coupled_soft"].parameters["post_lowpass_hz"] == 4.0
     assert designs["selective_coupled_adaptive"].parameters["F_noise_measured"] == 1
+    # the split designs: each force component's own low-pass, opened by the measured noise,
+    # and none after the model; the one identifying the ground differs from it only so
+    split = designs["selective_coupled_split"].parameters
+    assert (split["F_lowpass_x_hz"], split["F_lowpass_y_hz"]) == (1.5, 3.5)
+    assert split["F_noise_measured"] == 1 and "post_lowpass_hz" not in split
+    assert designs["selective_coupled_split_ground"].parameters == split | {"base_identify": 1}
 
 
 def test_identification_learns_again_a_settling_time_after_the_spring_and_after_bad_input():
