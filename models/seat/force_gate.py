@@ -9,7 +9,8 @@ takes that away. What tells the two apart is the force itself: its content over
 (r.m.s. per component) puts there.
 
 - Each component of the (checked, not yet conditioned) force passes the band-pass biquad of that
-  band; the sum of their squares is averaged over :data:`AVERAGING_TIME` (first order).
+  band; each square is averaged over :data:`AVERAGING_TIME` (first order), and their sum is
+  the band's power.
 - White noise of variance ``σ²`` per sample gives it ``2 σ² G`` on average, ``G`` the band-pass's
   noise gain (the sum of its impulse response's squares). A master whose communication step
   spans ``m`` internal steps holds each sample ``m`` times: its noise in the band is then about
@@ -47,6 +48,7 @@ import numpy as np
 
 from models.conditioning.online import bilinear_second_order, biquad_step, highpass_steady_state
 from models.seat import imu_noise
+from models.vector_layout import VectorLayout
 
 #: The band (Hz) where the force estimate's noise rings the attachment's modes.
 BAND_LOW_HZ = 4.0
@@ -61,12 +63,23 @@ NOISE_GAIN_SAMPLES = 4000
 #: Samples the measured noise has counted (1 s of new samples every 5 ms) before it replaces
 #: the told one.
 MEASURE_WARMUP = 200
-#: State: each component's band-pass (2 each), the averaged power, the internal steps per
-#: communication step of the last new sample; for the measured noise each component's last two
-#: new samples (2 each) and variance, their count, and the good new samples in a row (up to 2);
-#: each component's averaged power.
-STATE_SIZE = 16
+def state_layout() -> VectorLayout:
+    """The gate's state: each component's band-pass (2 each) and averaged band power, the
+    internal steps per communication step of the last new sample; for the measured noise each
+    component's last two new samples (2 each) and variance, their count, and the good new
+    samples in a row (up to 2)."""
+    layout = VectorLayout()
+    layout.add("band", 2 * 2)
+    layout.add("average", 2)
+    layout.add("steps")
+    layout.add("kept", 2 * 2)
+    layout.add("variance", 2)
+    layout.add("count")
+    layout.add("run")
+    return layout
 
+
+STATE_SIZE = state_layout().size
 
 @dataclass(frozen=True)
 class Shares:
@@ -113,24 +126,24 @@ def open_shares(force: list, good, state: ca.SX, started, told, measured, spacin
     there. At the first sample the band-passes rest at that sample (output 0)."""
     band = band_coefficients(1.0 / h)
     coeffs, gain = ca.DM(band), noise_gain(band)
-    power, following, averages = 0.0, [], []
+    layout = state_layout()
+    S = layout.view(state)
+    following, averages = [], []
     for i, f in enumerate(force):
         rest = highpass_steady_state(coeffs, f)
-        y, s = biquad_step(coeffs, ca.if_else(started, state[2 * i : 2 * i + 2], rest), f)
-        power = power + y * y
+        y, s = biquad_step(coeffs, ca.if_else(started, S["band"][2 * i : 2 * i + 2], rest), f)
         following.append(s)
-        averages.append(_averaged(ca.if_else(started, state[14 + i], 0.0), y * y, h))
-    average = _averaged(ca.if_else(started, state[4], 0.0), power, h)
-    steps = ca.if_else(ca.logic_and(started, held), state[5], spacing)
+        averages.append(_averaged(ca.if_else(started, S["average"][i], 0.0), y * y, h))
+    steps = ca.if_else(ca.logic_and(started, held), S["steps"], spacing)
 
     fresh = ca.logic_not(held)
-    run = ca.if_else(started, state[13], 0.0)
+    run = ca.if_else(started, S["run"], 0.0)
     usable = ca.logic_and(ca.logic_and(started, fresh), ca.logic_and(good, run >= 2))
-    count = ca.if_else(started, state[12], 0.0)
+    count = ca.if_else(started, S["count"], 0.0)
     variances, kept_next, counted = [], [], count
     for i, f in enumerate(force):
-        kept = ca.if_else(started, state[6 + 2 * i : 8 + 2 * i], ca.vertcat(f, f))
-        variance = ca.if_else(started, state[10 + i], 0.0)
+        kept = ca.if_else(started, S["kept"][2 * i : 2 * i + 2], ca.vertcat(f, f))
+        variance = ca.if_else(started, S["variance"][i], 0.0)
         second = imu_noise.second_difference(f, kept)
         variance, counted = imu_noise.updated_variance(variance, count, second, usable, spacing,
                                                        h)
@@ -141,13 +154,12 @@ def open_shares(force: list, good, state: ca.SX, started, told, measured, spacin
 
     expected = [ca.if_else(ready, v * gain, told * told * steps * gain) for v in variances]
     on = ca.logic_or(ready, told > 0)
-    post = _wiener_share(average, ca.if_else(ready, (variances[0] + variances[1]) * gain,
-                                             2.0 * told * told * steps * gain), on)
+    post = _wiener_share(averages[0] + averages[1], expected[0] + expected[1], on)
     components = tuple(_wiener_share(a, e, on) for a, e in zip(averages, expected, strict=True))
-    return Shares(post, components,
-                  ca.vertcat(*following, average, steps, *kept_next, *variances, counted,
-                             run_next, *averages))
-
+    return Shares(post, components, layout.assemble({
+        "band": ca.vertcat(*following), "average": ca.vertcat(*averages), "steps": steps,
+        "kept": ca.vertcat(*kept_next), "variance": ca.vertcat(*variances), "count": counted,
+        "run": run_next}))
 
 def _averaged(old, value, h: float):
     """One step of the band power's first-order average over :data:`AVERAGING_TIME`."""
