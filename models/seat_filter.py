@@ -759,8 +759,6 @@ class Selected:
     """The selected seat acceleration after the optional band-stop and low-pass."""
 
     alpha: ca.SX
-    open: ca.SX
-    """The share of the low-pass's complement passed (:mod:`models.seat.force_gate`)."""
     state: dict
     """Next value of ``post``."""
 
@@ -776,7 +774,7 @@ def selection(alpha_sel, alpha_imu, share, S: VectorView, C: VectorView, P: Vect
     post = ca.if_else(started, S["post"], rest)
     stopped, bandstop_next = biquad_step(C["bandstop"], post[0:2], selected)
     low, lowpass_next = biquad_step(C["post"], post[2:4], stopped)
-    return Selected(low + share * (stopped - low), share,
+    return Selected(low + share * (stopped - low),
                     {"post": ca.vertcat(bandstop_next, lowpass_next)})
 
 
@@ -892,7 +890,7 @@ def _step_function(
     values = [command.alpha, command.omega, command.theta,
               *[model.tau[k] for k in range(n)], *[model.tau_ex[k] for k in range(n)],
               transfer.alpha_total, signals.alpha_imu, chosen.alpha]
-    y = guarded_outputs(values, [C["latency"], C["order"], under.k_b, under.c_b, chosen.open],
+    y = guarded_outputs(values, [C["latency"], C["order"], under.k_b, under.c_b, gate.post],
                         checks, command, transfer, C)
     assert y.numel() == n_y
 

@@ -211,7 +211,7 @@ def seat_outputs(n: int) -> tuple[Variable, ...]:
                  f" error falls below {identification.DAMPING_TOLD_ERROR:g}; else c_b)",
                  "N.m.s/rad"),
         Variable("post_open", "output", "share of the post low-pass's complement passed, from the"
-                 " bucket force's 4-10 Hz content against F_noise: 0 = the low-pass as set, 1 ="
-                 " none"),
+                 " bucket force's 4-10 Hz content against its estimate's noise (F_noise,"
+                 " F_noise_measured): 0 = the low-pass as set, 1 = none"),
     ]
     return tuple(out)
