@@ -407,10 +407,14 @@ static int eval_init(fmu_instance *m, int with_x0) {
 }
 
 static void bind_step(fmu_instance *m) {
-    m->arg[0] = m->s.x;
-    m->arg[1] = m->s.u;
-    m->arg[2] = m->s.p;
-    m->arg[3] = m->s.c;
+    const double **arg = m->arg;
+#if MODEL_STEP_BRANCH_P >= 0
+    *arg++ = &m->s.p[MODEL_STEP_BRANCH_P]; /* the branch the step evaluates */
+#endif
+    arg[0] = m->s.x;
+    arg[1] = m->s.u;
+    arg[2] = m->s.p;
+    arg[3] = m->s.c;
     m->res[0] = m->x_next;
     m->res[1] = m->s.y;
 }

@@ -32,7 +32,8 @@ step runs, in order, one function per stage:
    (:mod:`models.seat.identification`) from a second signal path (stage 2 behind the low-pass
    ``identify_cond_pass_hz``/``identify_cond_stop_hz``, and its own decomposition); the
    hand-over while the estimate moves reaches the seat command as late as the seat path's
-   latency exceeds that path's.
+   latency exceeds that path's. ``base_identify`` is fixed, so the step is two branches
+   (:func:`step_branches`): a told ground's has neither that second path nor the least squares.
 4. :func:`seat_transfer`: ``H(s) = s² / (I_b s² + c_b s + k_b)`` as the base's own equation
    integrated by the trapezoidal rule, with ``I_b = M_11`` at the current pose (or the
    parameter ``I_b`` when it is positive): ``alpha_sel = H[−Σ w_c d_c]`` and
@@ -88,7 +89,7 @@ from models.conditioning.online import (
 )
 from models.conditioning.sizing import PASS_RIPPLE_DB, STOP_ATTENUATION_DB
 from models.conditioning.stencil import STENCIL, STENCIL_DELAY
-from models.fmu.step_model import StepModel, Variable
+from models.fmu.step_model import StepBranches, StepModel, Variable
 from models.machine import Machine
 from models.machine_parameters import chain_vector, joint_names
 from models.mechanics.decomposition import decomposition_expressions, source_names
@@ -608,37 +609,42 @@ class Ground:
 
 
 def ground(checks: Safety, signals: Conditioned, model: Decomposed, u: ca.SX, S: VectorView,
-           C: VectorView, P: VectorView, started, n: int, h: float) -> Ground:
-    """Stage 3b: the ground's ``k_b``, ``c_b``: identified with ``base_identify`` from the
-    identification's own signal path (``signals``, ``model``: :func:`signal_path` at
-    ``identify_cond_pass_hz``), else the parameters (:mod:`models.seat.identification`); the
-    hand-over's share while the estimate moves reaches the seat command's path
-    ``c["handover_delay"]`` ticks late, as late as that path's signals (:func:`_ticked_delay`).
-    """
+           C: VectorView, P: VectorView, started, n: int, h: float, identify: bool) -> Ground:
+    """Stage 3b: the ground's ``k_b``, ``c_b``: with ``identify`` (``base_identify``) identified
+    from the identification's own signal path (``signals``, ``model``: :func:`signal_path` at
+    ``identify_cond_pass_hz``; :mod:`models.seat.identification`), its hand-over's share while
+    the estimate moves reaching the seat command's path ``c["handover_delay"]`` ticks late, as
+    late as that path's signals (:func:`_ticked_delay`); else the parameters, and only the IMU
+    rate's noise is measured, on the seat command's path (``signals``, ``model``), for the
+    glitch check."""
     fresh = ca.logic_not(checks.held)
-    moment = coupled_model.linear_ground_moment(model.tau[0], signals.F[1], P, n)
-    inertia = model.M[0, 0]
-    measured = identification.BaseMeasurement(
-        theta=signals.q[0], omega=signals.omega, moment=moment,
-        M11=inertia, raw_rate=checks.clean[n + 2], raw_reading=checks.clean[0],
-        rate_second=checks.rate_second, rate_fresh=fresh, rate_spacing=checks.spacing,
-        rate_restart=ca.logic_and(S["rate_run"] < 0.5, fresh),
-        pendulum=PendulumSignals(
-            reading=signals.reading, drive=moment - inertia * signals.ddq[0],
-            alpha=signals.ddq[0], M11=inertia, M11_rate=model.M11_rates[0],
-            M11_accel=model.M11_rates[1]))
+    rate = identification.RateSample(
+        raw=checks.clean[n + 2], second=checks.rate_second, fresh=fresh,
+        spacing=checks.spacing, restart=ca.logic_and(S["rate_run"] < 0.5, fresh))
     # an internal step that reuses its communication step's inputs repeats them by design
     imu_repeats = ca.logic_and(ca.logic_and(started, fresh), u[n + 2] == S["previous"][n + 2])
     inputs_good = ca.logic_and(checks.all_good, ca.logic_not(imu_repeats))
     kern = coupled_model.kern_share(model.tau[0], signals.F[1], P, n)
+    if not identify:
+        told = identification.told_ground_state(S["ground"], rate, inputs_good, kern, started,
+                                                h)
+        return Ground(P["k_b"], P["c_b"], ca.SX(0.0), {
+            "ground": told, "handover_line": S["handover_line"],
+            "handover_tick": S["handover_tick"]})
+    moment = coupled_model.linear_ground_moment(model.tau[0], signals.F[1], P, n)
+    inertia = model.M[0, 0]
+    measured = identification.BaseMeasurement(
+        theta=signals.q[0], omega=signals.omega, moment=moment,
+        M11=inertia, raw_reading=checks.clean[0], rate=rate,
+        pendulum=PendulumSignals(
+            reading=signals.reading, drive=moment - inertia * signals.ddq[0],
+            alpha=signals.ddq[0], M11=inertia, M11_rate=model.M11_rates[0],
+            M11_accel=model.M11_rates[1]))
     estimate = identification.identify_ground(S["ground"], measured, inputs_good, kern,
                                               started, P, C["identify"], h)
     unsettled, line = _ticked_delay(S["handover_line"], S["handover_tick"], started,
                                     estimate.unsettled, C["handover_delay"])
-    identify = P["base_identify"] > 0.5
-    return Ground(ca.if_else(identify, estimate.k_b, P["k_b"]),
-                  ca.if_else(identify, estimate.c_b, P["c_b"]),
-                  ca.if_else(identify, unsettled, 0.0), {"ground": estimate.state} | line)
+    return Ground(estimate.k_b, estimate.c_b, unsettled, {"ground": estimate.state} | line)
 
 
 def handover_delay(lead, h: float):
@@ -855,9 +861,9 @@ def guarded_state(x_next: ca.SX, layout: VectorLayout) -> ca.SX:
 # ---------------------------------------------------------------- the step
 
 
-def _step_function(
-    params: tuple[Variable, ...], n: int, layout: VectorLayout, n_y: int
-) -> ca.Function:
+def _branch_function(params: tuple[Variable, ...], n: int, layout: VectorLayout, n_y: int,
+                     identify: bool) -> ca.Function:
+    """One step on an identified (``identify``) or a told ground."""
     h = STEP_SIZE
     x = layout.symbol("x")
     u = ca.SX.sym("u", n + 3)
@@ -877,12 +883,17 @@ def _step_function(
                                                             started, n)
     signals = signal_path(aligned, checks.clean, S, "signals", C["lowpass"], P, started, n, h)
     model = decomposition(signals, P, n)
-    # the ground's identification on its own signal path: its band needs the base's rocking,
-    # which a seat conditioning as narrow as the study's (1 Hz) takes out
-    ground_signals = signal_path(ground_aligned, checks.clean, S, "ground_signals",
-                                 C["ground_lowpass"], P, started, n, h)
-    under = ground(checks, ground_signals, decomposition(ground_signals, P, n), u, S, C, P,
-                   started, n, h)
+    if identify:
+        # the ground's identification on its own signal path: its band needs the base's
+        # rocking, which a seat conditioning as narrow as the study's (1 Hz) takes out
+        ground_signals = signal_path(ground_aligned, checks.clean, S, "ground_signals",
+                                     C["ground_lowpass"], P, started, n, h)
+        under = ground(checks, ground_signals, decomposition(ground_signals, P, n), u, S, C, P,
+                       started, n, h, identify)
+        ground_state = ground_signals.state
+    else:
+        under = ground(checks, signals, model, u, S, C, P, started, n, h, identify)
+        ground_state = {"ground_signals": S["ground_signals"]}
     transfer = seat_transfer(model, signals, under, S, P, started, n, h)
     chosen = selection(transfer.alpha_sel, signals.alpha_imu, gate.post, S, C, P, started)
     command = seat_command(chosen.alpha, checks.gain, S, P, started, h)
@@ -895,13 +906,23 @@ def _step_function(
     assert y.numel() == n_y
 
     x_next = layout.assemble({"started": 1.0} | aligned_state | signals.state
-                             | ground_signals.state | transfer.state | chosen.state
+                             | ground_state | transfer.state | chosen.state
                              | command.state | checks.memory | under.state
                              | {"gate": gate.state})
     # cse: the stages share subexpressions (the ground's moment's share of the tracks' kern,
     # the machine's weight, the mass matrix's entries): evaluate each once
-    return ca.Function("step", [x, u, p, c], [guarded_state(x_next, layout), y],
+    name = "step_identified" if identify else "step_told"
+    return ca.Function(name, [x, u, p, c], [guarded_state(x_next, layout), y],
                        ["x", "u", "p", "c"], ["x_next", "y"], {"cse": True})
+
+
+def step_branches(params: tuple[Variable, ...], n: int, layout: VectorLayout,
+                  n_y: int) -> StepBranches:
+    """The unit's step on a told ground (``base_identify`` false) and on an identified one: the
+    told branch has neither the identification's signal path nor its least squares, which it
+    would evaluate only to throw away."""
+    return StepBranches("base_identify", tuple(_branch_function(params, n, layout, n_y, identify)
+                                               for identify in (False, True)))
 
 
 def seat_filter_model(machine: Machine) -> StepModel:
@@ -912,6 +933,7 @@ def seat_filter_model(machine: Machine) -> StepModel:
     inputs = seat_inputs(n)
     outputs = seat_outputs(n)
     layout = state_layout(n)
+    branches = step_branches(params, n, layout, len(outputs))
     return StepModel(
         identifier="SalientSeat",
         description="Selective motion-seat command from the excavator's joint angles, bucket"
@@ -919,11 +941,12 @@ def seat_filter_model(machine: Machine) -> StepModel:
         " sources, base transfer H(s))",
         step_size=STEP_SIZE,
         init=_init_function(params, n, layout),
-        step=_step_function(params, n, layout, len(outputs)),
+        step=branches.step(params),
         inputs=inputs,
         outputs=outputs,
         parameters=params,
         ordered=seat_ordered_pairs(n),
         terminals=seat_terminals(n),
         held_input_flag=layout.slices["held"].start,
+        branches=branches,
     )

@@ -6,7 +6,7 @@
  *
  *   bench_driver LIBRARY GUID STEPS [--step H] [--start T] [--accumulate] [--instances N]
  *                [--inputs VR,...] [--outputs VR,...] [--input-file F] [--output-file F]
- *                [--set VR=VALUE]... [--repeat R] [--exercise-state]
+ *                [--set VR=VALUE]... [--set-boolean VR=0|1]... [--repeat R] [--exercise-state]
  *
  * --step         communication step size (default 0.005 s), any size > 0
  * --start        start time (default 0); the communication points are T + k H, or with
@@ -18,6 +18,7 @@
  *                of len(inputs) per step, cycled) or else sin(0.01 k + i)
  * --outputs      Real outputs read after every doStep (written to --output-file as raw doubles)
  * --set          a Real parameter set in initialization mode
+ * --set-boolean  a Boolean parameter set in initialization mode (0 false, else true)
  * --repeat       instantiate, run and free R times (a leak check sees every path R times)
  * --exercise-state  halfway: get, serialize, deserialize, set and free the FMU state, reset and
  *                replay the first half, then check the outputs continue bit for bit
@@ -48,7 +49,7 @@ static options parse(int argc, char **argv) {
     driver_positional(&o.io, argc, argv,
                       "usage: bench_driver LIBRARY GUID STEPS [--step H] [--inputs VR,..]"
                       " [--outputs VR,..] [--input-file F] [--output-file F] [--set VR=V]"
-                      " [--repeat R] [--exercise-state]");
+                      " [--set-boolean VR=B] [--repeat R] [--exercise-state]");
     o.h = 0.005;
     o.repeat = 1;
     o.instances = 1;
@@ -68,7 +69,7 @@ static options parse(int argc, char **argv) {
         else if (!strcmp(argv[i], "--repeat")) o.repeat = atol(next);
         else if (!strcmp(argv[i], "--instances")) o.instances = atol(next);
         else if (!driver_option(&o.io, argv[i], next, "bad value reference list",
-                                "--set needs VR=VALUE")) {
+                                "--set and --set-boolean need VR=VALUE")) {
             driver_die("unknown option");
         }
         i++;
@@ -128,7 +129,7 @@ static void exercise_state(const driver_api *a, const options *o, fmi2Component 
     driver_check(a->free_state(c, &state), "fmi2FreeFMUstate");
     driver_check(a->free_state(c, &restored), "fmi2FreeFMUstate");
     driver_check(a->reset(c), "fmi2Reset");
-    driver_initialize(a, c, &o->io, "fmi2SetReal");
+    driver_initialize(a, c, &o->io, "fmi2SetReal/fmi2SetBoolean");
     run(a, o, c, data, rows, 0, o->io.steps, again, &sum, &t);
     if (n && memcmp(again, y_all, n * sizeof(double)) != 0) {
         driver_die("outputs after reset differ");
@@ -150,7 +151,8 @@ int main(int argc, char **argv) {
     fmi2Component *others = calloc((size_t)o.instances, sizeof(fmi2Component));
     if (!others) driver_die("out of memory");
     for (r = 0; r < o.repeat; r++) {
-        fmi2Component c = driver_start(&a, "bench", &o.io, &cb, "fmi2SetReal (--set)");
+        fmi2Component c = driver_start(&a, "bench", &o.io, &cb,
+                                       "fmi2SetReal/fmi2SetBoolean (--set, --set-boolean)");
         for (i = 1; i < o.instances; i++) others[i] = driver_start(&a, "other", &o.io, &cb, NULL);
         if (o.exercise_state) {
             exercise_state(&a, &o, c, data, rows, y_all);

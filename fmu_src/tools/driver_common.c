@@ -53,6 +53,7 @@ driver_api driver_load(const char *path, void **handle) {
     a.terminate = (fmi2TerminateTYPE *)symbol(lib, "fmi2Terminate");
     a.reset = (fmi2ResetTYPE *)symbol(lib, "fmi2Reset");
     a.set_real = (fmi2SetRealTYPE *)symbol(lib, "fmi2SetReal");
+    a.set_boolean = (fmi2SetBooleanTYPE *)symbol(lib, "fmi2SetBoolean");
     a.get_real = (fmi2GetRealTYPE *)symbol(lib, "fmi2GetReal");
     a.do_step = (fmi2DoStepTYPE *)symbol(lib, "fmi2DoStep");
     a.get_state = (fmi2GetFMUstateTYPE *)symbol(lib, "fmi2GetFMUstate");
@@ -109,6 +110,10 @@ int driver_option(driver_options *o, const char *option, const char *value, cons
     else if (!strcmp(option, "--set") && o->n_set < DRIVER_MAX_SETS) {
         driver_parse_set(value, &o->set_vr[o->n_set], &o->set_value[o->n_set], set_error);
         o->n_set++;
+    } else if (!strcmp(option, "--set-boolean") && o->n_set_boolean < DRIVER_MAX_SETS) {
+        double flag;
+        driver_parse_set(value, &o->set_boolean_vr[o->n_set_boolean], &flag, set_error);
+        o->set_boolean_value[o->n_set_boolean++] = flag != 0.0 ? fmi2True : fmi2False;
     } else return 0;
     return 1;
 }
@@ -154,6 +159,10 @@ void driver_initialize(const driver_api *a, fmi2Component c, const driver_option
     driver_check(a->enter_init(c), "fmi2EnterInitializationMode");
     if (set_what && o->n_set) {
         driver_check(a->set_real(c, o->set_vr, o->n_set, o->set_value), set_what);
+    }
+    if (set_what && o->n_set_boolean) {
+        driver_check(a->set_boolean(c, o->set_boolean_vr, o->n_set_boolean,
+                                    o->set_boolean_value), set_what);
     }
     driver_check(a->exit_init(c), "fmi2ExitInitializationMode");
 }

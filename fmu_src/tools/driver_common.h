@@ -22,14 +22,17 @@ extern const char driver_name[];
 extern long driver_errors_logged;
 
 /* What every driver's command line holds: LIBRARY GUID STEPS, --inputs VR,..., --outputs
- * VR,..., --input-file F, --set VR=VALUE (repeated) and --start T (the start time, default 0). */
+ * VR,..., --input-file F, --set VR=VALUE and --set-boolean VR=0|1 (each repeated) and --start T
+ * (the start time, default 0). */
 typedef struct {
     const char *library, *guid, *input_file;
     long steps;
     double start_time;
     fmi2ValueReference in[DRIVER_MAX_VARS], out[DRIVER_MAX_VARS], set_vr[DRIVER_MAX_SETS];
     double set_value[DRIVER_MAX_SETS];
-    size_t n_in, n_out, n_set;
+    fmi2ValueReference set_boolean_vr[DRIVER_MAX_SETS];
+    fmi2Boolean set_boolean_value[DRIVER_MAX_SETS];
+    size_t n_in, n_out, n_set, n_set_boolean;
 } driver_options;
 
 /* The FMI 2.0 functions the drivers call, resolved from the FMU's shared library. */
@@ -42,6 +45,7 @@ typedef struct {
     fmi2TerminateTYPE *terminate;
     fmi2ResetTYPE *reset;
     fmi2SetRealTYPE *set_real;
+    fmi2SetBooleanTYPE *set_boolean;
     fmi2GetRealTYPE *get_real;
     fmi2DoStepTYPE *do_step;
     fmi2GetFMUstateTYPE *get_state;
@@ -77,9 +81,9 @@ void driver_positional(driver_options *o, int argc, char **argv, const char *usa
 /* The value after the option argv[i]; dies with "missing option value" when there is none. */
 const char *driver_value(int argc, char **argv, int i);
 
-/* --inputs, --outputs, --input-file, --start, or --set while fewer than DRIVER_MAX_SETS are
- * given: store value in o and return 1 (a malformed list dies with list_error, a --set without '=' with
- * set_error); 0 for any other option. */
+/* --inputs, --outputs, --input-file, --start, or --set or --set-boolean while fewer than
+ * DRIVER_MAX_SETS of it are given: store value in o and return 1 (a malformed list dies with
+ * list_error, a --set or --set-boolean without '=' with set_error); 0 for any other option. */
 int driver_option(driver_options *o, const char *option, const char *value, const char *list_error,
                   const char *set_error);
 

@@ -50,7 +50,7 @@ import tempfile
 import uuid
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import casadi as ca
@@ -202,11 +202,16 @@ def _dense_function(function: ca.Function, name: str) -> ca.Function:
 
 
 def casadi_functions(model: StepModel) -> tuple[ca.Function, ca.Function]:
-    """``<identifier>_init`` and ``<identifier>_step``, as the FMU's C calls them."""
-    return (
-        _dense_function(model.init, f"{model.identifier}_init"),
-        _dense_function(model.step, f"{model.identifier}_step"),
-    )
+    """``<identifier>_init`` and ``<identifier>_step``, as the FMU's C calls them: where the
+    model's step has branches, ``<identifier>_step`` is their switch, whose first input is the
+    parameter that chooses (``MODEL_STEP_BRANCH_P``), so the C evaluates one branch only."""
+    ident = model.identifier
+    init = _dense_function(model.init, f"{ident}_init")
+    if model.branches is None:
+        return init, _dense_function(model.step, f"{ident}_step")
+    dense = tuple(_dense_function(f, f"{ident}_step_{i}")
+                  for i, f in enumerate(model.branches.functions))
+    return init, replace(model.branches, functions=dense).switch(f"{ident}_step")
 
 
 def casadi_source(model: StepModel, init: ca.Function, step: ca.Function) -> str:
@@ -308,6 +313,9 @@ def model_config(model: StepModel, init: ca.Function, step: ca.Function,
         f" /* {MAX_COMMUNICATION_STEP:g} s */",
         "/* Index in x of the 'inputs held' flag (-1: none) */",
         f"#define MODEL_HELD_FLAG {-1 if model.held_input_flag is None else model.held_input_flag}",
+        "/* Index in p of the Boolean parameter that chooses the step's branch, the step's first",
+        "   input (-1: the step has one branch) */",
+        f"#define MODEL_STEP_BRANCH_P {_branch_index(model)}",
         "",
         *(f"#define MODEL_N_{key} {value}" for key, value in sizes.items()),
         f"#define MODEL_N_ORDERED {len(model.ordered)}",
@@ -335,6 +343,12 @@ def model_config(model: StepModel, init: ca.Function, step: ca.Function,
         lines.append(f"#define {macro} {vr}u /* {v.causality} {v.name} */")
     lines += ["", *_log_lines(), "", "#endif", ""]
     return "\n".join(lines)
+
+
+def _branch_index(model: StepModel) -> int:
+    if model.branches is None:
+        return -1
+    return [v.name for v in model.parameters].index(model.branches.parameter)
 
 
 _CAUSALITY = {"parameter": "FMU_PARAMETER", "input": "FMU_INPUT", "output": "FMU_OUTPUT"}

@@ -15,8 +15,10 @@ end of initialisation, when a tunable parameter is set, on restoring a state) an
 :func:`check_parameter_order` applies the same pairs in Python.
 ``held_input_flag`` names a slot of ``x`` through which the FMU tells the step function that an
 internal step reuses the inputs of the one before within one communication step
-(models/README.md §5). The generated C, the modelDescription.xml and the Python reference are
-all made from this one object, so nothing is written twice.
+(models/README.md §5). ``branches`` (:class:`StepBranches`) splits ``step`` into two functions
+chosen by a fixed Boolean parameter, so that the FMU's C evaluates only the one it runs. The
+generated C, the modelDescription.xml and the Python reference are all made from this one
+object, so nothing is written twice.
 """
 
 from __future__ import annotations
@@ -97,6 +99,30 @@ class OrderedPair(NamedTuple):
 
 
 @dataclass(frozen=True)
+class StepBranches:
+    """``step`` as two functions of its signature, one of them chosen by a fixed Boolean
+    parameter: ``functions[0]`` where it is false, ``functions[1]`` where it is true."""
+
+    parameter: str
+    functions: tuple[ca.Function, ca.Function]
+
+    def switch(self, name: str) -> ca.Function:
+        """``name(b, x, u, p, c)``: ``functions[1]`` where ``b`` (the parameter's value) is
+        nonzero, else ``functions[0]``; only the one chosen is evaluated (the FMU's C calls this
+        with ``b`` pointing at the parameter's place in ``p``)."""
+        return ca.Function.if_else(name, self.functions[1], self.functions[0])
+
+    def step(self, parameters: tuple[Variable, ...]) -> ca.Function:
+        """``step(x, u, p, c)``: :meth:`switch` called with the parameter's value in ``p``."""
+        first = self.functions[0]
+        x, u, p, c = (ca.MX.sym(first.name_in(i), first.sparsity_in(i)) for i in range(4))
+        index = [v.name for v in parameters].index(self.parameter)
+        x_next, y = self.switch("step_switch")(p[index], x, u, p, c)
+        return ca.Function("step", [x, u, p, c], [x_next, y], ["x", "u", "p", "c"],
+                           ["x_next", "y"])
+
+
+@dataclass(frozen=True)
 class StepModel:
     """A co-simulation unit defined once in CasADi (see the module docstring)."""
 
@@ -121,6 +147,7 @@ class StepModel:
     #: within the same communication step. ``step`` must return 0 there in ``x_next``, so a run
     #: of one internal step per row (:meth:`simulate`) sees every row as a communication point.
     held_input_flag: int | None = None
+    branches: StepBranches | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "ordered", tuple(OrderedPair(*pair) for pair in self.ordered))
@@ -157,6 +184,21 @@ class StepModel:
         if self.held_input_flag is not None and not 0 <= self.held_input_flag < self.n_x:
             raise ValueError(f"{self.identifier}: held_input_flag {self.held_input_flag} is not"
                              f" an index of x (size {self.n_x})")
+        if self.branches is not None:
+            self._check_branches(self.branches)
+
+    def _check_branches(self, branches: StepBranches) -> None:
+        chooser = next((v for v in self.parameters if v.name == branches.parameter), None)
+        if chooser is None or chooser.type != "Boolean" or chooser.variability != "fixed":
+            raise ValueError(f"{self.identifier}: the step's branches must be chosen by a fixed"
+                             f" Boolean parameter, not '{branches.parameter}'")
+        for branch in branches.functions:
+            sizes = [branch.numel_in(i) for i in range(branch.n_in())]
+            if sizes != [self.step.numel_in(i) for i in range(4)] or branch.n_out() != 2 or (
+                    [branch.numel_out(i) for i in range(2)]
+                    != [self.step.numel_out(i) for i in range(2)]):
+                raise ValueError(f"{self.identifier}: step branch {branch.name()} does not have"
+                                 " the step's inputs and outputs")
 
     @property
     def variables(self) -> tuple[Variable, ...]:

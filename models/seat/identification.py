@@ -262,6 +262,24 @@ def initial_state() -> ca.DM:
 
 
 @dataclass(frozen=True)
+class RateSample:
+    """The IMU's raw rate on this step, for its noise and the glitch check."""
+
+    raw: ca.SX
+    """The rate as it came in (after the input checks)."""
+    second: ca.SX
+    """Its second difference over the last three new samples (:func:`rate_glitch`)."""
+    fresh: ca.SX
+    """1 when ``raw`` is a new sample (0 on an internal step that reuses the inputs of its
+    communication step)."""
+    spacing: ca.SX
+    """Internal steps since the previous new sample (1 when every step brings one)."""
+    restart: ca.SX
+    """1 on the first new sample after a bad one (a glitch included): the rates kept start
+    again from it."""
+
+
+@dataclass(frozen=True)
 class BaseMeasurement:
     """The base's signals on the common time base."""
 
@@ -272,21 +290,9 @@ class BaseMeasurement:
     IMU's derivative) inside the tracks' kern, through the inverse of the one-sided law beyond
     (module docstring)."""
     M11: ca.SX
-    raw_rate: ca.SX
-    """The IMU's rate as it came in (after the input checks), for its noise."""
     raw_reading: ca.SX
     """The inclinometer's reading as it came in (after the input checks), for its noise."""
-    rate_second: ca.SX
-    """The raw rate's second difference over the last three new samples (:func:`rate_glitch`).
-    """
-    rate_fresh: ca.SX
-    """1 when ``raw_rate`` is a new sample (0 on an internal step that reuses the inputs of its
-    communication step)."""
-    rate_spacing: ca.SX
-    """Internal steps since the previous new sample (1 when every step brings one)."""
-    rate_restart: ca.SX
-    """1 on the first new sample after a bad one (a glitch included): the rates kept start
-    again from it."""
+    rate: RateSample
     pendulum: PendulumSignals
     """What the pendulum form reads (:mod:`models.seat.pendulum_form`)."""
 
@@ -387,8 +393,9 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
     S = state_layout().view(state)
     K = constants_layout().view(constant)
     theta_est, cov = S["theta"], ca.reshape(S["cov"], 2, 2)
-    usable = ca.logic_and(inputs_good, on_the_spring(kern, S["cov"][0]))
-    since_bad = ca.if_else(usable, S["since_bad"] + h, 0.0)
+    noise = rate_noise(state, base.rate, inputs_good, kern, started, h)
+    usable, since_bad, three_usable = noise.usable, noise.since_bad, noise.three_usable
+    variance, count = noise.variance, noise.count
     k0, c0 = P["k_b"], prior_damping(P)
     forget = K["forget"]
 
@@ -398,11 +405,7 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
                                                       running, K["band"])
     torques = ca.vertcat(k0 * theta_f, c0 * omega_f)
     moments = running_moments(S["moments"], torques, started, h)
-    spacing = base.rate_spacing
-    three_usable = ca.logic_and(ca.logic_and(ca.logic_and(started, usable), base.rate_fresh),
-                                since_bad >= (2.0 * spacing + 0.5) * h)
-    variance, count = imu_noise.updated_variance(S["noise"][0], S["noise"][1],
-                                                 base.rate_second, three_usable, spacing, h)
+    spacing = base.rate.spacing
     gains = K["noise_gains"]
     noise_spread = variance * K["noise_spread_gain"]
     reading_variance, reading_count = imu_noise.updated_variance(
@@ -463,18 +466,65 @@ def identify_ground(state: ca.SX, base: BaseMeasurement, inputs_good, kern, star
         k_b=in_bounds[0] * k0, c_b=c_used * c0, unsettled=unsettled,
         state=ca.vertcat(learned, since_bad, settling, moments, band_next, corrected, info,
                          variance, count,
-                         _kept_samples(S["rates"], base.raw_rate, base),
+                         noise.rates,
                          equation.state, pendulum_band_next, innovation, learnt, told,
                          pendulum_moments, reading_variance, reading_count,
-                         _kept_samples(S["readings"], base.raw_reading, base)),
+                         _kept_samples(S["readings"], base.raw_reading, base.rate)),
     )
 
 
-def _kept_samples(kept: ca.SX, sample, base: BaseMeasurement) -> ca.SX:
+@dataclass(frozen=True)
+class RateNoise:
+    """The IMU rate's noise as measured after this step, and when it was measured."""
+
+    usable: ca.SX
+    """The inputs are good and the base's equation holds (:func:`on_the_spring`)."""
+    since_bad: ca.SX
+    """Time (s) since the step was last not ``usable``."""
+    three_usable: ca.SX
+    """The last three new samples were all ``usable``: this one joined the measurement."""
+    variance: ca.SX
+    count: ca.SX
+    rates: ca.SX
+    """The last two new raw rates after this step."""
+
+
+def rate_noise(state: ca.SX, rate: RateSample, inputs_good, kern, started,
+               h: float) -> RateNoise:
+    """The IMU rate's white noise, measured on its second difference over three new samples
+    while the inputs are good and the tracks are on the spring (``kern``, the ground's moment's
+    share of the tracks' kern): what the glitch check (:func:`rate_glitch`) and the least
+    squares' noise correction read."""
+    S = state_layout().view(state)
+    usable = ca.logic_and(inputs_good, on_the_spring(kern, S["cov"][0]))
+    since_bad = ca.if_else(usable, S["since_bad"] + h, 0.0)
+    three_usable = ca.logic_and(ca.logic_and(ca.logic_and(started, usable), rate.fresh),
+                                since_bad >= (2.0 * rate.spacing + 0.5) * h)
+    variance, count = imu_noise.updated_variance(S["noise"][0], S["noise"][1], rate.second,
+                                                 three_usable, rate.spacing, h)
+    return RateNoise(usable, since_bad, three_usable, variance, count,
+                     _kept_samples(S["rates"], rate.raw, rate))
+
+
+def told_ground_state(state: ca.SX, rate: RateSample, inputs_good, kern, started,
+                      h: float) -> ca.SX:
+    """The identification's state after a step on a told ground (``base_identify`` 0, which is
+    not tunable): only the IMU rate's noise, the last two new rates and the time since the
+    last bad input move, for the glitch check; the estimate and its filters, never read on a
+    told ground, stay as they are."""
+    layout = state_layout()
+    S = layout.view(state)
+    noise = rate_noise(state, rate, inputs_good, kern, started, h)
+    return layout.assemble({name: S[name] for name in layout.slices} | {
+        "since_bad": noise.since_bad, "noise": ca.vertcat(noise.variance, noise.count),
+        "rates": noise.rates})
+
+
+def _kept_samples(kept: ca.SX, sample, rate: RateSample) -> ca.SX:
     """The last two new raw samples after this step: both the sample itself on a restart (the
     first new sample after a bad one), the sample and the newer kept one on a new sample."""
-    return ca.if_else(base.rate_restart, ca.vertcat(sample, sample),
-                      ca.if_else(base.rate_fresh, ca.vertcat(sample, kept[0]), kept))
+    return ca.if_else(rate.restart, ca.vertcat(sample, sample),
+                      ca.if_else(rate.fresh, ca.vertcat(sample, kept[0]), kept))
 
 
 def running_moments(moments: ca.SX, torques: ca.SX, started, h: float) -> ca.SX:

@@ -5,7 +5,12 @@
   pitch estimate, which the generated step evaluates whatever the design selects: measured 1.9
   us before them, 2.1-2.2 us with them; -O3 measured no faster than -O2; 2.5 us until the
   identification read its own signal path, a second conditioning and decomposition: 2.5 us
-  before it, 4.1 us with it, the fastest of five interleaved runs each on a shared machine),
+  before it, 4.1 us with it, the fastest of five interleaved runs each on a shared machine;
+  since the step has two branches, a told ground's, which the default design runs, evaluates
+  neither that signal path nor the least squares: 21.4 thousand machine instructions per step
+  through the driver against 33.2 thousand, counted by valgrind's cachegrind),
+- the same with ``base_identify`` (the identifying branch), reported with its ratio to the
+  told ground's,
 - through fmpy's FMU2Slave (setReal of all inputs, doStep, getReal/getInteger of all outputs):
   target <= 30 us,
 - and the same step evaluated by CasADi from Python, for comparison;
@@ -52,7 +57,13 @@ def _real_vrs(model, variables):
     return vrs(model, [v.name for v in variables if v.type == "Real"])
 
 
-def c_ns_per_step(unit, built, tmp_path_factory, steps: int = C_STEPS) -> float:
+def c_ns_per_step(unit, built, tmp_path_factory, steps: int = C_STEPS,
+                  booleans: tuple[str, ...] = ()) -> float:
+    """ns per step from the C driver; ``booleans`` names Boolean parameters set true."""
+    return c_driver_run(unit, built, tmp_path_factory, steps, booleans)["ns_per_step"]
+
+
+def c_driver_run(unit, built, tmp_path_factory, steps: int, booleans: tuple[str, ...]) -> dict:
     model, u = unit
     unzipped, driver = built
     inputs = tmp_path_factory.mktemp("driver") / "inputs.bin"
@@ -62,9 +73,11 @@ def c_ns_per_step(unit, built, tmp_path_factory, steps: int = C_STEPS) -> float:
     command = [str(driver), str(library), guid, str(steps), "--step", repr(model.step_size),
                "--inputs", ",".join(map(str, _real_vrs(model, model.inputs))),
                "--outputs", ",".join(map(str, _real_vrs(model, model.outputs))),
-               "--input-file", str(inputs)]
+               "--input-file", str(inputs),
+               *[part for vr in vrs(model, list(booleans)) for part in ("--set-boolean",
+                                                                         f"{vr}=1")]]
     run = subprocess.run(command, check=True, capture_output=True, text=True)
-    return float(json.loads(run.stdout)["ns_per_step"])
+    return json.loads(run.stdout)
 
 
 class FmpyStepper:
@@ -126,6 +139,22 @@ def test_c_driver_step(benchmark, unit, built, tmp_path_factory):
                             rounds=1, iterations=1)
     benchmark.extra_info.update(ns_per_step=ns, target_ns=C_TARGET_NS, unit=unit[0].identifier)
     assert ns < 10 * C_TARGET_NS
+
+
+def test_c_driver_step_identifying(benchmark, unit, built, tmp_path_factory):
+    """The step with ``base_identify``: the branch with the ground's identification, and its
+    cost over the told ground's (``tests/fmu_src/test_salient_seat_fmu.py`` checks that the
+    FMU evaluates that branch)."""
+    def both():
+        return (c_driver_run(unit, built, tmp_path_factory, C_STEPS // 4, ("base_identify",)),
+                c_driver_run(unit, built, tmp_path_factory, C_STEPS // 4, ()))
+
+    identifying, told = benchmark.pedantic(both, rounds=1, iterations=1)
+    benchmark.extra_info.update(ns_per_step=identifying["ns_per_step"],
+                                told_ns_per_step=told["ns_per_step"],
+                                identifying_over_told=identifying["ns_per_step"]
+                                / told["ns_per_step"], unit=unit[0].identifier)
+    assert identifying["ns_per_step"] < 10 * C_TARGET_NS
 
 
 def test_fmpy_step(benchmark, unit, built):

@@ -3,10 +3,15 @@ Python evaluation of the same CasADi step function in fmpy and libcosim."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
+from harness.scenario import load_scenario
+from harness.signals import seat_input_columns
+from harness.simulation.direct import run_plant
 from models.fmu.registry import unit_model
 from models.machine import load_machine
 from tests.helpers.compliant_base import compliant_base_record
@@ -19,6 +24,7 @@ from tests.helpers.fmu_support import (
     run_slave,
     start,
 )
+from tests.helpers.machines import write_site_scenario
 
 N_STEPS = 8000  # 40 s at 5 ms
 
@@ -69,6 +75,26 @@ def test_salient_seat_in_libcosim_equals_python(seat, seat_fmu, record):
     n = 1000
     assert_matches(libcosim_outputs(seat_fmu[0], seat, record[:n]), seat.simulate(record[:n]),
                    [v.name for v in seat.outputs])
+
+
+def test_the_identifying_branch_in_fmpy_and_libcosim_equals_python(seat, seat_fmu, tmp_path):
+    """With ``base_identify`` the FMU's C evaluates the step's other branch (the ground's
+    identification): on paper_cycle's first 12 s over a ground twice the file's, where the
+    estimate moves off the file's values, fmpy and libcosim give the Python evaluation's
+    outputs, and the estimates are not the told ground's."""
+    site = load_scenario(write_site_scenario(tmp_path, 2.0))
+    site = dataclasses.replace(site, duration=12.0)
+    u = run_plant(site).signals[seat_input_columns(load_machine().n)].to_numpy(float)
+    parameters = {"base_identify": 1.0, "coupled": 1.0}
+    reference = seat.simulate(u, seat.parameter_vector(parameters))
+    names = [v.name for v in seat.outputs]
+    assert_matches(fmpy_outputs(seat_fmu[0], seat, u, parameters)[1:], reference, names)
+    n = 1500
+    assert_matches(libcosim_outputs(seat_fmu[0], seat, u[:n], parameters), reference[:n], names)
+    told = seat.simulate(u)
+    k_b = names.index("k_b_est")
+    assert reference[-1, k_b] != told[-1, k_b]
+    assert abs(reference[-1, k_b] / (2.0 * load_machine().base.k_b) - 1.0) < 0.1
 
 
 def test_bad_inputs_pass_the_layer_unchanged_and_outputs_stay_finite(seat, seat_fmu, record):

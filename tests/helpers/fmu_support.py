@@ -121,19 +121,26 @@ def input_signals(model: StepModel, u: np.ndarray) -> np.ndarray:
     return signals
 
 
-def fmpy_outputs(fmu: Path, model: StepModel, u: np.ndarray) -> np.ndarray:
-    """fmpy.simulate_fmu over the record; row k+1 of its result is y_k."""
+def fmpy_outputs(fmu: Path, model: StepModel, u: np.ndarray,
+                 parameters: dict[str, float] | None = None) -> np.ndarray:
+    """fmpy.simulate_fmu over the record (``parameters`` by name); row k+1 of its result is
+    y_k."""
     from fmpy import simulate_fmu
 
     names = [v.name for v in model.outputs]
+    types = {v.name: v.type for v in model.parameters}
+    start = {name: bool(value) if types[name] == "Boolean" else value
+             for name, value in (parameters or {}).items()}
     result = simulate_fmu(str(fmu), start_time=0.0, stop_time=len(u) * model.step_size,
                           step_size=model.step_size, output_interval=model.step_size,
-                          input=input_signals(model, u), output=names)
+                          input=input_signals(model, u), output=names, start_values=start)
     return np.column_stack([result[n].astype(float) for n in names])
 
 
-def libcosim_outputs(fmu: Path, model: StepModel, u: np.ndarray) -> np.ndarray:
-    """The same record through libcosim (a second, independent master)."""
+def libcosim_outputs(fmu: Path, model: StepModel, u: np.ndarray,
+                     parameters: dict[str, float] | None = None) -> np.ndarray:
+    """The same record through libcosim (a second, independent master), ``parameters`` set as
+    initial values."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimManipulator import CosimManipulator
@@ -143,6 +150,13 @@ def libcosim_outputs(fmu: Path, model: StepModel, u: np.ndarray) -> np.ndarray:
     log_output_level(CosimLogLevel.ERROR)
     execution = CosimExecution.from_step_size(round(model.step_size * 1e9))
     index = execution.add_local_slave(CosimLocalSlave(str(fmu), "unit"))
+    for name, value in (parameters or {}).items():
+        variable = next(v for v in model.parameters if v.name == name)
+        (vr,) = vrs(model, [name])
+        if variable.type == "Boolean":
+            assert execution.boolean_initial_value(index, vr, bool(value))
+        else:
+            assert execution.real_initial_value(index, vr, float(value))
     override = CosimManipulator.create_override()
     execution.add_manipulator(override)
     observer = CosimObserver.create_last_value()
