@@ -370,7 +370,10 @@ class SequentialEvaluator:
         x1 = ca.MX.sym("x", self.nx)
         r1 = ca.MX.sym("r", self.nr + 1)
         shared1 = [ca.MX.sym(f"s{i}", size) for i, size in enumerate(self.shared_sizes)]
-        x_next, y1 = self.step(x1, r1[: self.nr], *shared1)
+        # a step of MX calls (a switch of branches) is inlined, which spares copying x into
+        # it and out of it on every step; an SX step stays one call
+        inline = self.step.is_a("MXFunction")
+        x_next, y1 = self.step.call([x1, r1[: self.nr], *shared1], inline, False)
         masked = ca.Function(f"{self.step.name()}_masked", [x1, r1, *shared1],
                              [ca.if_else(r1[self.nr] > 0.5, x_next, x1), y1])
         x = ca.MX.sym("x", self.nx)
