@@ -81,14 +81,17 @@ def test_the_identifying_branch_in_fmpy_and_libcosim_equals_python(seat, seat_fm
     """With ``base_identify`` the FMU's C evaluates the step's other branch (the ground's
     identification): on paper_cycle's first 12 s over a ground twice the file's, where the
     estimate moves off the file's values, fmpy and libcosim give the Python evaluation's
-    outputs, and the estimates are not the told ground's."""
+    outputs (the FMI 3.0 build the FMI 2.0 one's, bit for bit), and the estimates are not the
+    told ground's."""
     site = load_scenario(write_site_scenario(tmp_path, 2.0))
     site = dataclasses.replace(site, duration=12.0)
     u = run_plant(site).signals[seat_input_columns(load_machine().n)].to_numpy(float)
     parameters = {"base_identify": 1.0, "coupled": 1.0}
     reference = seat.simulate(u, seat.parameter_vector(parameters))
     names = [v.name for v in seat.outputs]
-    assert_matches(fmpy_outputs(seat_fmu[0], seat, u, parameters)[1:], reference, names)
+    two = fmpy_outputs(seat_fmu[0], seat, u, parameters)
+    assert_matches(two[1:], reference, names)
+    np.testing.assert_array_equal(fmpy_outputs(build(seat, 3)[0], seat, u, parameters), two)
     n = 1500
     assert_matches(libcosim_outputs(seat_fmu[0], seat, u[:n], parameters), reference[:n], names)
     told = seat.simulate(u)
