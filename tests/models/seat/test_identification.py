@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from dataclasses import replace
 from functools import cache
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -439,6 +442,49 @@ def test_fmu_state_restore_includes_the_estimate():
     np.testing.assert_array_equal(from_blob, straight)
     # it did learn meanwhile: from the file's value, half the ground's, to within 3 % (0.8 %)
     assert abs(straight[-1, 0] / (2.0 * K_FILE) - 1.0) <= 0.03
+
+
+#: Process B of the test below: a fresh interpreter loads the FMU, leaves every parameter at
+#: its default (a told ground), restores the serialized state and steps on.
+_RESTORE_ELSEWHERE = """
+import sys
+import numpy as np
+from models.fmu.registry import unit_model
+from models.machine import load_machine
+from tests.helpers.fmu_support import open_slave, run_slave, start
+folder, first = sys.argv[1], int(sys.argv[2])
+model = unit_model("SalientSeat", load_machine())
+slave = open_slave(sys.argv[3], "restored")
+start(slave)
+with open(folder + "/state.bin", "rb") as f:
+    slave.fmu.setFMUstate(slave.fmu.deSerializeFMUstate(f.read()))
+u = np.load(folder + "/inputs.npy")
+np.save(folder + "/outputs.npy", run_slave(slave, model, u, first))
+"""
+
+
+def test_an_identifying_state_continues_in_another_process(tmp_path):
+    """An OEM master that saves the unit's serialized state and restores it in another process,
+    into an instance left at the defaults (``base_identify`` false): the state holds the
+    parameters, so the restored unit identifies on, and its outputs after the restore are the
+    uninterrupted run's, bit for bit."""
+    u = ground_record(2.0, seconds=14.0)
+    seat = SeatSlave()
+    middle = round(9.0 * FS)
+    seat.run(u, 0, middle)
+    (tmp_path / "state.bin").write_bytes(
+        bytes(seat.fmu.serializeFMUstate(seat.fmu.getFMUstate())))
+    straight = seat.run(u, middle, len(u))
+    seat.close()
+    np.save(tmp_path / "inputs.npy", u[middle:])
+    root = Path(__file__).resolve().parents[3]
+    unzipped = build(seat.model)[1]
+    subprocess.run([sys.executable, "-c", _RESTORE_ELSEWHERE, str(tmp_path), str(middle),
+                    str(unzipped)], check=True, cwd=root)
+    restored = np.load(tmp_path / "outputs.npy")
+    np.testing.assert_array_equal(restored, straight)
+    k = [v.name for v in seat.model.outputs].index("k_b_est")
+    assert straight[-1, k] != K_FILE  # the run it continues identifies
 
 
 def test_while_the_estimate_moves_the_soil_s_part_goes_to_the_imu_in_proportion():
