@@ -466,19 +466,21 @@ def _filtered(signals: list, channels: list[int], coeffs: ca.SX, stored: ca.SX, 
 
 
 def aligned_inputs(clean: ca.SX, shares: tuple[ca.SX, ca.SX], S: VectorView, C: VectorView,
-                   started, n: int):
+                   started, n: int, identify: bool):
     """Stage 2a: the inputs brought to the bucket force's instant (``F_lag``, models/README.md
     §4.2), once per signal path; returns ``(seat, ground, state)``.
 
-    The identification's path puts the joint angles and the IMU rate through the force's
-    first-order lag (state ``lag``). The seat command's path does the same without
+    The identification's path (with ``identify``; else ``ground`` is None and its state held)
+    puts the joint angles and the IMU rate through the force's first-order lag (state
+    ``lag``). The seat command's path does the same without
     ``F_lag_restore``; with it, they pass the all-pass of the same delay (``seat_lag``) and the
     force passes the lag undone, then that all-pass (``restore``). On the seat command's path
     each force component then passes its own low-pass (``F_lowpass_x_hz``, ``F_lowpass_y_hz``),
     its complement with the component's share ``shares`` (models/README.md §4.7)."""
     joints = [*range(n), n + 2]
     signals = [clean[i] for i in range(n + 3)]
-    ground, lag_next = _filtered(signals, joints, C["lag"], S["lag"], started)
+    ground, lag_next = (_filtered(signals, joints, C["lag"], S["lag"], started) if identify
+                        else (None, S["lag"]))
     seat, seat_lag_next = _filtered(signals, joints, C["seat_lag"], S["seat_lag"], started)
     seat, restore_next = _filtered(seat, [n, n + 1], C["restore"], S["restore"], started)
     opened = []
@@ -486,7 +488,7 @@ def aligned_inputs(clean: ca.SX, shares: tuple[ca.SX, ca.SX], S: VectorView, C: 
         force = seat[n + i]
         low, s = biquad_step_from(C[name], S["F_lowpass"][2 * i : 2 * i + 2], force, started,
                                   biquad_steady_state)
-        seat[n + i] = low + share * (force - low)
+        seat[n + i] = force_gate.opened(force, low, share)
         opened.append(s)
     return seat, ground, {"lag": lag_next, "seat_lag": seat_lag_next, "restore": restore_next,
                           "F_lowpass": ca.vertcat(*opened)}
@@ -780,7 +782,7 @@ def selection(alpha_sel, alpha_imu, share, S: VectorView, C: VectorView, P: Vect
     post = ca.if_else(started, S["post"], rest)
     stopped, bandstop_next = biquad_step(C["bandstop"], post[0:2], selected)
     low, lowpass_next = biquad_step(C["post"], post[2:4], stopped)
-    return Selected(low + share * (stopped - low),
+    return Selected(force_gate.opened(stopped, low, share),
                     {"post": ca.vertcat(bandstop_next, lowpass_next)})
 
 
@@ -880,7 +882,7 @@ def _branch_function(params: tuple[Variable, ...], n: int, layout: VectorLayout,
                                   S["gate"], started, P["F_noise"],
                                   P["F_noise_measured"] > 0.5, checks.spacing, checks.held, h)
     aligned, ground_aligned, aligned_state = aligned_inputs(checks.clean, gate.components, S, C,
-                                                            started, n)
+                                                            started, n, identify)
     signals = signal_path(aligned, checks.clean, S, "signals", C["lowpass"], P, started, n, h)
     model = decomposition(signals, P, n)
     if identify:

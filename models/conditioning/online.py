@@ -185,6 +185,12 @@ def cascade_steady_state(sections: ca.SX, x) -> ca.SX:
     )
 
 
+def running_average(old, value, h: float, time: float):
+    """One step ``h`` of a first-order running average over ``time`` (s): ``old`` moved
+    ``h / time`` of the way to ``value``."""
+    return old + (h / time) * (value - old)
+
+
 def nine_point_causal(window: list, h: float):
     """Derivative at the window's centre from nine samples, oldest first (4-sample delay)."""
     return sum(w * v for w, v in zip(NINE_POINT, window, strict=True) if w != 0.0) / h

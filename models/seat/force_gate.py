@@ -46,7 +46,12 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from models.conditioning.online import bilinear_second_order, biquad_step, highpass_steady_state
+from models.conditioning.online import (
+    bilinear_second_order,
+    biquad_step,
+    highpass_steady_state,
+    running_average,
+)
 from models.seat import imu_noise
 from models.vector_layout import VectorLayout
 
@@ -63,6 +68,8 @@ NOISE_GAIN_SAMPLES = 4000
 #: Samples the measured noise has counted (1 s of new samples every 5 ms) before it replaces
 #: the told one.
 MEASURE_WARMUP = 200
+
+
 def state_layout() -> VectorLayout:
     """The gate's state: each component's band-pass (2 each) and averaged band power, the
     internal steps per communication step of the last new sample; for the measured noise each
@@ -80,6 +87,7 @@ def state_layout() -> VectorLayout:
 
 
 STATE_SIZE = state_layout().size
+
 
 @dataclass(frozen=True)
 class Shares:
@@ -133,7 +141,8 @@ def open_shares(force: list, good, state: ca.SX, started, told, measured, spacin
         rest = highpass_steady_state(coeffs, f)
         y, s = biquad_step(coeffs, ca.if_else(started, S["band"][2 * i : 2 * i + 2], rest), f)
         following.append(s)
-        averages.append(_averaged(ca.if_else(started, S["average"][i], 0.0), y * y, h))
+        averages.append(running_average(ca.if_else(started, S["average"][i], 0.0), y * y, h,
+                                        AVERAGING_TIME))
     steps = ca.if_else(ca.logic_and(started, held), S["steps"], spacing)
 
     fresh = ca.logic_not(held)
@@ -161,9 +170,11 @@ def open_shares(force: list, good, state: ca.SX, started, told, measured, spacin
         "kept": ca.vertcat(*kept_next), "variance": ca.vertcat(*variances), "count": counted,
         "run": run_next}))
 
-def _averaged(old, value, h: float):
-    """One step of the band power's first-order average over :data:`AVERAGING_TIME`."""
-    return old + (h / AVERAGING_TIME) * (value - old)
+
+def opened(full, low, share):
+    """A low-pass opened by a gate's ``share``: its output ``low`` plus ``share`` of its
+    complement, ``full`` being its input (module docstring)."""
+    return low + share * (full - low)
 
 
 def _wiener_share(average, expected, on):

@@ -114,6 +114,7 @@ from models.conditioning.online import (
     butterworth_highpass2,
     butterworth_lowpass2,
     highpass_steady_state,
+    running_average,
 )
 from models.fmu.step_model import Variable
 from models.fmu.step_model import parameter as _par
@@ -531,7 +532,7 @@ def running_moments(moments: ca.SX, torques: ca.SX, started, h: float) -> ca.SX:
     """The running first and second moments ``E[z]``, ``E[z²]`` over :data:`EXCITATION_TIME` of
     the two filtered torques ``z`` (set to the sample's at the first step)."""
     now = ca.vertcat(torques, torques**2)
-    return ca.if_else(started, moments + (h / EXCITATION_TIME) * (now - moments), now)
+    return ca.if_else(started, running_average(moments, now, h, EXCITATION_TIME), now)
 
 
 def is_excited(moments: ca.SX, noise_spread, min_spread):
@@ -549,7 +550,7 @@ def innovation_mean_square(mean_square, learnt, error, predicted, learning, h: f
     ``learnt``, it is that sample's). A sample is counted at most 1e300, so that the mean
     stays finite whatever the error."""
     sample = ca.fmin(error * error / predicted, 1e300)
-    updated = ca.if_else(learnt, mean_square + (h / INNOVATION_TIME) * (sample - mean_square),
+    updated = ca.if_else(learnt, running_average(mean_square, sample, h, INNOVATION_TIME),
                          sample)
     return ca.if_else(learning, updated, mean_square)
 
@@ -638,6 +639,6 @@ def unsettled_share(settling, k_before, k_after, settle_rate, settle_on, h: floa
     fast (0 unless ``settle_on``); returns ``(ρ, share)``. The estimates are positive (their
     lower bound is)."""
     change = ca.fabs(ca.log(k_after) - ca.log(k_before)) / h
-    rate = settling + (h / SETTLING_TIME) * (change - settling)
+    rate = running_average(settling, change, h, SETTLING_TIME)
     share = ca.if_else(settle_on, ca.fmin(1.0, rate / settle_rate), 0.0)
     return rate, share

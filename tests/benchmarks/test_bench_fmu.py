@@ -7,7 +7,7 @@
   identification read its own signal path, a second conditioning and decomposition: 2.5 us
   before it, 4.1 us with it, the fastest of five interleaved runs each on a shared machine;
   since the step has two branches, a told ground's, which the default design runs, evaluates
-  neither that signal path nor the least squares: 21.4 thousand machine instructions per step
+  neither that signal path nor the least squares: 21.2 thousand machine instructions per step
   through the driver against 33.2 thousand, counted by valgrind's cachegrind),
 - the same with ``base_identify`` (the identifying branch), reported with its ratio to the
   told ground's,
